@@ -1,0 +1,211 @@
+"""The ``clipft`` command: parses arguments and dispatches to library functions.
+
+Heavy imports (torch, mujoco, lerobot) happen inside the handlers, so ``clipft --help`` is
+instant. ``main(argv)`` takes a list so tests call it in-process.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from clipft import __version__
+
+USAGE = """usage: clipft <command> [CONFIG.yaml] [--flag value ...]
+
+CLIP feature-based randomized control: collect data, fine-tune CLIP, evaluate.
+
+commands:
+  collect   roll out MetaWorld tasks into thresholded (image, -distance) LeRobot datasets
+            e.g. clipft collect --task window-open --samples 4000
+                 clipft collect datasets/metaworld-6task.yaml --workers 2
+  merge     merge datasets of one task (from --shard runs or interrupted workers) into one
+            e.g. clipft merge part0/window-open part1/window-open --output all/window-open
+  push      publish a collected dataset to the Hugging Face Hub
+            e.g. clipft push outputs/datasets/window-open --repo-id ORG/clipft-window-open
+  info      summarise a collected dataset (loaded with plain lerobot)
+            e.g. clipft info outputs/datasets/window-open
+  bench     measure speed (collect: samples/s beside render-only and physics-only rates)
+            e.g. clipft bench collect
+
+Run `clipft <command> --help` for the options of a command.
+"""
+
+
+def _boolean_fields(config_class, prefix: str = "") -> set[str]:
+    """Dotted names of the bool fields of a config dataclass (nested ones included)."""
+    import dataclasses
+    import typing
+
+    names = set()
+    for name, hint in typing.get_type_hints(config_class).items():
+        if hint is bool:
+            names.add(prefix + name)
+        elif dataclasses.is_dataclass(hint):
+            names |= _boolean_fields(hint, f"{prefix}{name}.")
+    return names
+
+
+def _normalise_flags(argv: list[str], switches: set[str] = frozenset()) -> list[str]:
+    """Accept ``--image-size 64`` as well as draccus's ``--image_size=64``, and bare ``--resume``."""
+    result = []
+    for position, argument in enumerate(argv):
+        if argument.startswith("--") and len(argument) > 2:
+            name, separator, value = argument[2:].partition("=")
+            name = name.replace("-", "_")
+            following = argv[position + 1] if position + 1 < len(argv) else "--"
+            if name in switches and not separator and following.startswith("--"):
+                separator, value = "=", "true"
+            argument = "--" + name + separator + value
+        result.append(argument)
+    return result
+
+
+def _parse_config(config_class, argv: list[str]):
+    """Parse an optional leading YAML path plus flags into a typed config (draccus)."""
+    import draccus
+
+    config_path = None
+    if argv and not argv[0].startswith("-"):
+        config_path = argv[0]
+        argv = argv[1:]
+        if not Path(config_path).is_file():
+            raise SystemExit(f"error: config file {config_path!r} does not exist")
+    return draccus.parse(
+        config_class=config_class, config_path=config_path, args=_normalise_flags(argv, _boolean_fields(config_class))
+    )
+
+
+def _collect(argv: list[str]) -> int:
+    from clipft.collect.config import CollectConfig
+
+    cfg = _parse_config(CollectConfig, argv)
+    from clipft.collect.collector import collect
+
+    results = collect(cfg)
+    complete = all(result.complete for result in results)
+    for result in results:
+        state = "complete" if result.complete else "INTERRUPTED (continue with --resume)"
+        print(f"{result.task}: {result.samples} samples in {result.episodes} episodes at {result.root} [{state}]")
+        print(
+            f"  load: LeRobotDataset('clipft/metaworld-{result.task}', root='{result.root}'); card: {result.root / 'README.md'}"
+        )
+    return 0 if complete else 130
+
+
+def _merge(argv: list[str]) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="clipft merge", description="Merge clipft datasets of one task into one LeRobot dataset."
+    )
+    parser.add_argument("sources", nargs="+", type=Path, help="finalized clipft datasets of the same task and settings")
+    parser.add_argument("--output", type=Path, required=True, help="destination folder (must not exist)")
+    args = parser.parse_args(argv)
+    from clipft.collect.collector import stored_rollouts
+    from clipft.collect.dataset import DatasetMeta, merge_datasets, write_card
+
+    if args.output.exists():
+        raise SystemExit(f"error: {args.output} already exists; merge into a new folder")
+    metas = [DatasetMeta.read(source) for source in args.sources]
+    merge_datasets(
+        args.sources,
+        args.output,
+        f"clipft/metaworld-{metas[0].task}",
+        samples_target=sum(meta.samples_target for meta in metas),
+    )
+    samples, episodes = stored_rollouts(args.output)
+    write_card(args.output, DatasetMeta.read(args.output), samples, len(episodes))
+    print(f"merged {len(args.sources)} datasets: {samples} samples in {len(episodes)} episodes at {args.output}")
+    return 0
+
+
+def _push(argv: list[str]) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="clipft push", description="Publish a collected dataset with LeRobot's push_to_hub."
+    )
+    parser.add_argument("root", type=Path, help="a finalized clipft dataset folder")
+    parser.add_argument("--repo-id", required=True, help="Hub dataset id, e.g. ORG/clipft-window-open")
+    parser.add_argument("--private", action="store_true", help="create the repo private")
+    args = parser.parse_args(argv)
+    from clipft.collect.collector import push_dataset
+
+    push_dataset(args.root, args.repo_id, private=args.private)
+    print(f"pushed {args.root} to https://huggingface.co/datasets/{args.repo_id}")
+    return 0
+
+
+def _info(argv: list[str]) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="clipft info", description="Summarise a clipft dataset, loaded with plain lerobot."
+    )
+    parser.add_argument("root", type=Path, help="a clipft dataset folder (OUTPUT/<task>)")
+    args = parser.parse_args(argv)
+    from clipft.collect.dataset import summarise
+
+    print(summarise(args.root))
+    return 0
+
+
+def _bench(argv: list[str]) -> int:
+    if not argv or argv[0] in ("-h", "--help"):
+        print("usage: clipft bench collect [--samples N] [--task NAME]")
+        return 0 if argv else 2
+    if argv[0] != "collect":
+        raise SystemExit(f"error: unknown benchmark {argv[0]!r}; available: collect")
+    from clipft.bench import bench_collect_main
+
+    return bench_collect_main(argv[1:])
+
+
+COMMANDS: dict[str, Callable[[list[str]], int]] = {
+    "collect": _collect,
+    "merge": _merge,
+    "push": _push,
+    "info": _info,
+    "bench": _bench,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(USAGE)
+        return 0 if argv else 2
+    if argv[0] in ("-V", "--version"):
+        print(f"clipft {__version__}")
+        return 0
+    command, rest = argv[0], argv[1:]
+    if command not in COMMANDS:
+        print(f"error: unknown command {command!r}; commands: {', '.join(COMMANDS)}\n", file=sys.stderr)
+        print(USAGE, file=sys.stderr)
+        return 2
+    from clipft.collect.config import ConfigError
+    from clipft.tasks import TaskError
+
+    try:
+        return COMMANDS[command](rest)
+    except (ConfigError, TaskError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except _user_errors() as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+
+
+def _user_errors() -> tuple[type[BaseException], ...]:
+    errors: list[type[BaseException]] = [FileNotFoundError]
+    if "clipft.collect.dataset" in sys.modules:
+        errors.append(sys.modules["clipft.collect.dataset"].MergeError)
+    if "clipft.sim.metaworld_scene" in sys.modules:
+        errors.append(sys.modules["clipft.sim.metaworld_scene"].RenderBackendError)
+    return tuple(errors)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

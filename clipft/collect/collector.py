@@ -1,0 +1,458 @@
+"""``collect(cfg)``: the first half of the paper's Algorithm 1, writing LeRobot datasets.
+
+For each task, behaviour rollouts are run over MetaWorld's task variations; a sample at step
+k is logged only when |y[k] - y[k-1]| > delta_y (y = -||target - handle||) until the dataset
+holds M samples. Each rollout is one LeRobot episode, saved as soon as it ends, so an
+interrupt (Ctrl-C, SIGTERM, an exception) loses at most the rollout in progress and leaves a
+finalized dataset; ``--resume`` continues it to exactly M samples. Rollout ``e`` is seeded by
+``(seed, task, e)`` alone, so which rollouts exist is read back from the data
+(``rollout_episode``) and no rollout is ever stored twice.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import multiprocessing
+import queue
+import shutil
+import signal
+import threading
+import time
+import zlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from clipft.collect.config import CollectConfig, ConfigError
+from clipft.collect.dataset import (
+    IMAGE_KEY,
+    DatasetMeta,
+    create_dataset,
+    load_samples,
+    merge_datasets,
+    open_dataset,
+    repo_id_for,
+    write_card,
+)
+from clipft.tasks import TaskSpec
+
+logger = logging.getLogger(__name__)
+
+SHARDS_FOLDER = ".shards"
+"""Per-worker partial datasets live in OUTPUT/.shards/<task>/ until they are merged."""
+
+
+class StopRequest:
+    """Turns the first SIGINT/SIGTERM into a flag checked between steps; a second SIGINT aborts.
+
+    Collection stops at the next step, discards the rollout in progress, and finalizes.
+    ``event`` may be a multiprocessing Event shared with worker processes.
+    """
+
+    def __init__(self, event=None):
+        self.event = event if event is not None else threading.Event()
+        self._previous: dict[int, object] = {}
+
+    def __bool__(self) -> bool:
+        return self.event.is_set()
+
+    def _handle(self, signum, frame) -> None:
+        if self.event.is_set() and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.event.set()
+
+    def __enter__(self) -> StopRequest:
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        self._previous.clear()
+
+
+@dataclass
+class TaskResult:
+    task: str
+    root: Path
+    samples: int
+    episodes: int
+    complete: bool
+
+
+def rollout_seed(seed: int, task: TaskSpec, episode: int) -> list[int]:
+    """Seed sequence of rollout ``episode`` (stable across runs, processes and machines)."""
+    return [seed, zlib.crc32(task.env_id.encode()), episode]
+
+
+def behaviour_policy(task: TaskSpec, cfg: CollectConfig, episode: int):
+    """The behaviour policy of rollout ``episode``, seeded by (seed, task, episode) alone."""
+    from clipft.collect.behaviour import BehaviourPolicy
+
+    return BehaviourPolicy(task, np.random.default_rng(rollout_seed(cfg.seed, task, episode)), cfg.behaviour)
+
+
+def rollout(scene, policy, task: TaskSpec, cfg: CollectConfig, episode: int, stop: StopRequest) -> Iterator[dict]:
+    """Run rollout ``episode`` with ``policy`` and yield its thresholded samples as LeRobot frames.
+
+    The sample at step k holds the image, positions and y after the k-th action (the action
+    stored is that k-th action) and y[k-1] as ``y_previous``.
+    """
+    from clipft.sim.metaworld_scene import Variation
+
+    observation = scene.reset(Variation.for_episode(cfg.seed, episode))
+    policy.reset(observation)
+    y_previous = observation.y
+    for step in range(1, cfg.episode_steps + 1):
+        if stop:
+            return
+        action = policy.act(observation)
+        observation, info = scene.step(action)
+        y = observation.y
+        if abs(y - y_previous) > cfg.threshold:
+            distance = scene.success_distance(observation)
+            yield {
+                IMAGE_KEY: scene.render(),
+                "observation.state": np.append(observation.robot_position, observation.gripper_opening).astype(
+                    np.float32
+                ),
+                "action": np.asarray(action, dtype=np.float32),
+                "robot_position": observation.robot_position.astype(np.float32),
+                "object_position": observation.object_position.astype(np.float32),
+                "target_position": observation.target_position.astype(np.float32),
+                "y": np.array([y], dtype=np.float32),
+                "y_previous": np.array([y_previous], dtype=np.float32),
+                "success_distance": np.array([distance], dtype=np.float32),
+                "success": np.array([distance <= task.success_distance], dtype=bool),
+                "metaworld_success": np.array([bool(info.get("success", False))], dtype=bool),
+                "rollout_step": np.array([step], dtype=np.int64),
+                "rollout_episode": np.array([episode], dtype=np.int64),
+                "task": task.t1,
+            }
+        y_previous = y
+
+
+def stored_rollouts(root: Path) -> tuple[int, set[int]]:
+    """(number of samples, rollout indices) held by a finalized dataset."""
+    if not root.exists():
+        return 0, set()
+    column = load_samples(root, ["rollout_episode"])["rollout_episode"].reshape(-1)
+    return len(column), {int(episode) for episode in np.unique(column)}
+
+
+def episode_schedule(used: set[int], shard: tuple[int, int], worker: int, workers: int) -> Iterator[int]:
+    """Rollout indices for one worker: owned by this machine's shard, after every used index.
+
+    Shard i of N owns indices e with e % N == i; worker w of W takes every W-th of those.
+    """
+    shard_index, shard_count = shard
+    start = max(used) + 1 if used else 0
+    first = start + (shard_index - start) % shard_count
+    candidate = first + worker * shard_count
+    while True:
+        yield candidate
+        candidate += workers * shard_count
+
+
+class EpisodeWriter:
+    """A background thread that owns the LeRobot dataset and saves finished rollouts.
+
+    Rendering and physics run in the caller's thread while the previous rollout is PNG-encoded,
+    summarised and written to parquet here; both release the GIL for most of their work, so
+    one collection process keeps two cores busy. At most ``depth`` finished rollouts wait.
+    """
+
+    _DONE = object()
+
+    def __init__(self, dataset, on_saved: Callable[[int], None], depth: int = 2):
+        self.dataset = dataset
+        self.on_saved = on_saved
+        self.error: BaseException | None = None
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._thread = threading.Thread(target=self._run, name="clipft-episode-writer", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while (frames := self._queue.get()) is not self._DONE:
+            if self.error is not None:
+                continue  # keep draining so submit() never blocks forever
+            try:
+                for frame in frames:
+                    self.dataset.add_frame(frame)
+                self.dataset.save_episode()
+                self.on_saved(len(frames))
+            except BaseException as error:  # surfaced to the caller by submit()/close()
+                self.error = error
+                if self.dataset.episode_buffer is not None and self.dataset.episode_buffer["size"] > 0:
+                    self.dataset.clear_episode_buffer()
+
+    def submit(self, frames: list[dict]) -> None:
+        if self.error is not None:
+            raise RuntimeError("saving an episode failed") from self.error
+        self._queue.put(frames)
+
+    def close(self) -> None:
+        """Save every submitted rollout, stop the thread, and re-raise a saving error."""
+        self._queue.put(self._DONE)
+        self._thread.join()
+        if self.error is not None:
+            raise RuntimeError("saving an episode failed") from self.error
+
+
+def fill_dataset(
+    root: Path,
+    task: TaskSpec,
+    cfg: CollectConfig,
+    target: int,
+    episodes: Iterator[int],
+    stop: StopRequest,
+    on_samples: Callable[[int], None],
+) -> int:
+    """Append rollouts to the dataset at ``root`` (created if missing) until it holds ``target`` samples.
+
+    Always finalizes: after an interrupt or an error the dataset holds every completed rollout
+    (the rollout in progress is dropped; resuming re-runs it from its seed). Returns the
+    number of samples in the dataset.
+    """
+    from clipft.sim.metaworld_scene import MetaWorldScene
+
+    stored, _ = stored_rollouts(root)
+    if stored >= target:
+        return stored
+    scene = MetaWorldScene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps)
+    dataset = open_dataset(root, task) if root.exists() else create_dataset(root, task, cfg.image_size)
+    meta = DatasetMeta.read(root) if (root / "meta" / "clipft.json").exists() else DatasetMeta.for_task(task, cfg)
+    meta.config = dataclasses.asdict(cfg)
+    meta.samples_target = target
+    meta.write(root)
+    writer = EpisodeWriter(dataset, on_samples)
+    planned = stored
+    try:
+        while planned < target and not stop:
+            episode = next(episodes)
+            frames = []
+            for frame in rollout(scene, behaviour_policy(task, cfg, episode), task, cfg, episode, stop):
+                frames.append(frame)
+                if planned + len(frames) >= target:
+                    break  # truncate the last rollout so the dataset holds exactly M samples
+            if stop:
+                break
+            if frames:
+                writer.submit(frames)
+                planned += len(frames)
+    finally:
+        try:
+            writer.close()
+        finally:
+            dataset.image_writer.stop()
+            dataset.image_writer = None
+            dataset.finalize()
+            scene.close()
+    return stored_rollouts(root)[0]
+
+
+def _check_resumable(root: Path, task: TaskSpec, cfg: CollectConfig) -> None:
+    meta = DatasetMeta.read(root)
+    expected = DatasetMeta.for_task(task, cfg)
+    flags = {
+        "env_id": "--task",
+        "t1": "--t1",
+        "t2": "--t2",
+        "delta_y": "--threshold",
+        "camera": "--camera",
+        "image_size": "--image-size",
+        "seed": "--seed",
+    }
+    for key, flag in flags.items():
+        if getattr(meta, key) != getattr(expected, key):
+            raise ConfigError(
+                f"--resume: {root} was collected with {flag} {getattr(meta, key)!r}, this run asks for "
+                f"{getattr(expected, key)!r}; use the same settings or another --output"
+            )
+
+
+def shard_target(total: int, index: int, count: int) -> int:
+    """Samples owned by part ``index`` of ``count`` when ``total`` is split as evenly as possible."""
+    return total // count + (1 if index < total % count else 0)
+
+
+def _worker_main(
+    root: str, task: TaskSpec, cfg: CollectConfig, target: int, used: list[int], worker: int, event, queue
+) -> None:
+    """Entry point of one collection process (spawned): fills its own shard dataset."""
+    logging.basicConfig(level=logging.WARNING)
+    quiet_libraries()
+    signal.signal(signal.SIGINT, lambda *_: event.set())  # the parent decides when to stop
+    signal.signal(signal.SIGTERM, lambda *_: event.set())
+    stop = StopRequest(event)
+    episodes = episode_schedule(set(used), cfg.shard_index_and_count(), worker, cfg.workers)
+    fill_dataset(Path(root), task, cfg, target, episodes, stop, queue.put)
+
+
+def _collect_task_parallel(
+    task: TaskSpec, cfg: CollectConfig, root: Path, target: int, stop: StopRequest, progress
+) -> None:
+    """Collect with ``cfg.workers`` processes into shards, then merge them into ``root``."""
+    shard_folder = Path(cfg.output) / SHARDS_FOLDER / task.name
+    _merge_leftover_shards(task, root, shard_folder, target)
+    stored, used = stored_rollouts(root)
+    remaining = target - stored
+    if remaining <= 0:
+        return
+    context = multiprocessing.get_context("spawn")  # EGL contexts and MuJoCo do not survive fork
+    queue = context.Queue()
+    processes = []
+    shard_folder.mkdir(parents=True, exist_ok=True)
+    for worker in range(cfg.workers):
+        worker_target = shard_target(remaining, worker, cfg.workers)
+        if worker_target == 0:
+            continue
+        shard_root = shard_folder / f"worker-{worker}"
+        if shard_root.exists():
+            shutil.rmtree(shard_root)
+        process = context.Process(
+            target=_worker_main,
+            args=(str(shard_root), task, cfg, worker_target, sorted(used), worker, stop.event, queue),
+            daemon=False,
+        )
+        process.start()
+        processes.append(process)
+    while any(process.is_alive() for process in processes):
+        _drain(queue, progress)
+        time.sleep(0.1)
+    _drain(queue, progress)
+    failed = [process.exitcode for process in processes if process.exitcode != 0]
+    _merge_leftover_shards(task, root, shard_folder, target)
+    if root.exists():  # record the run that last extended the dataset
+        meta = DatasetMeta.read(root)
+        meta.config = dataclasses.asdict(cfg)
+        meta.write(root)
+    if failed:
+        raise RuntimeError(
+            f"{len(failed)} collection worker(s) for {task.name} failed (exit codes {failed}); completed rollouts were kept in {root}"
+        )
+
+
+def _drain(queue, progress) -> None:
+    while True:
+        try:
+            progress.update(queue.get_nowait())
+        except Exception:  # queue.Empty
+            return
+
+
+def _merge_leftover_shards(task: TaskSpec, root: Path, shard_folder: Path, target: int) -> None:
+    """Merge finalized worker shards (from this or an interrupted earlier run) into ``root``."""
+    if not shard_folder.exists():
+        return
+    shards = sorted(
+        path
+        for path in shard_folder.iterdir()
+        if (path / "meta" / "clipft.json").exists() and stored_rollouts(path)[0] > 0
+    )
+    if shards:
+        sources = ([root] if root.exists() else []) + shards
+        merge_datasets(sources, root, repo_id_for(task), samples_target=target)
+    shutil.rmtree(shard_folder)
+    if not any(shard_folder.parent.iterdir()):
+        shard_folder.parent.rmdir()
+
+
+def collect(cfg: CollectConfig, progress_factory=None) -> list[TaskResult]:
+    """Collect M thresholded samples for every task of ``cfg`` (see the module docstring)."""
+    cfg.validate()
+    quiet_libraries()
+    tasks = cfg.tasks()
+    _check_tasks_exist(tasks)
+    shard_index, shard_count = cfg.shard_index_and_count()
+    for task in tasks:
+        root = cfg.task_root(task)
+        if root.exists() and not cfg.resume:
+            raise ConfigError(
+                f"{root} already exists; pass --resume to continue it up to M samples, or choose another --output"
+            )
+        if root.exists():
+            _check_resumable(root, task, cfg)
+    _check_render_backend(tasks[0], cfg)
+
+    from tqdm import tqdm
+
+    results = []
+    targets = {task.name: shard_target(cfg.samples, shard_index, shard_count) for task in tasks}
+    already = {task.name: stored_rollouts(cfg.task_root(task))[0] for task in tasks}
+    total = sum(targets.values())
+    factory = progress_factory or (lambda **kwargs: tqdm(**kwargs))
+    with StopRequest(multiprocessing.get_context("spawn").Event() if cfg.workers > 1 else None) as stop:
+        progress = factory(
+            total=total,
+            initial=min(total, sum(min(already[n], targets[n]) for n in targets)),
+            unit="sample",
+            desc="collect",
+            smoothing=0.1,
+        )
+        try:
+            for task in tasks:
+                if stop:
+                    break
+                root = cfg.task_root(task)
+                progress.set_postfix_str(task.name)
+                target = targets[task.name]
+                if cfg.workers > 1:
+                    _collect_task_parallel(task, cfg, root, target, stop, progress)
+                else:
+                    _, used = stored_rollouts(root)
+                    episodes = episode_schedule(used, (shard_index, shard_count), 0, 1)
+                    fill_dataset(root, task, cfg, target, episodes, stop, progress.update)
+        finally:
+            progress.close()
+            for task in tasks:
+                root = cfg.task_root(task)
+                if root.exists():
+                    samples, used = stored_rollouts(root)
+                    write_card(root, DatasetMeta.read(root), samples, len(used))
+                    results.append(TaskResult(task.name, root, samples, len(used), samples >= targets[task.name]))
+    if cfg.push_to_hub and not stop:
+        for task in tasks:
+            repo = cfg.push_to_hub if len(tasks) == 1 else f"{cfg.push_to_hub}-{task.name}"
+            push_dataset(cfg.task_root(task), repo, private=cfg.private)
+    return results
+
+
+def quiet_libraries() -> None:
+    """Silence per-episode progress bars of the datasets library (clipft shows its own)."""
+    import datasets
+
+    datasets.disable_progress_bars()
+    logging.getLogger("lerobot").setLevel(logging.WARNING)
+
+
+def _check_tasks_exist(tasks: list[TaskSpec]) -> None:
+    from clipft.sim.metaworld_scene import metaworld_task_ids
+
+    known = set(metaworld_task_ids())
+    for task in tasks:
+        if task.env_id not in known:
+            raise ConfigError(f"{task.env_id!r} is not a MetaWorld v3 task; known ids: {', '.join(sorted(known))}")
+
+
+def _check_render_backend(task: TaskSpec, cfg: CollectConfig) -> None:
+    """Open (and close) one renderer before anything is written, so a missing GL fails first."""
+    from clipft.sim.metaworld_scene import MetaWorldScene
+
+    MetaWorldScene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps).close()
+
+
+def push_dataset(root: Path, repo_id: str, private: bool = False) -> None:
+    """Publish a finalized dataset with LeRobot's ``push_to_hub`` (card text from clipft's README.md)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    meta = DatasetMeta.read(root)
+    dataset = LeRobotDataset(f"clipft/metaworld-{meta.task}", root=root)
+    dataset.repo_id = repo_id
+    card = (root / "README.md").read_text().split("---\n", 2)[-1]
+    dataset.push_to_hub(tags=["clipft", "metaworld", meta.task], private=private, dataset_description=card)

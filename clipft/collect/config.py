@@ -1,0 +1,141 @@
+"""Typed configuration of ``clipft collect`` (draccus: YAML keys and flags are these fields)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from clipft.tasks import TaskSpec, resolve_tasks
+
+Camera = Literal["corner4", "corner", "corner2", "corner3", "topview", "behindGripper", "gripperPOV"]
+
+MIN_IMAGE_SIZE = 32
+MAX_IMAGE_SIZE = 1024
+
+
+class ConfigError(ValueError):
+    """A configuration value that cannot be used; the message says what is accepted."""
+
+
+@dataclass
+class BehaviourConfig:
+    """Knobs of the behaviour policy that drives collection (clipft.collect.behaviour)."""
+
+    action_noise: float = 0.15
+    """Std of Gaussian noise added to the xyz motion command (command range [-1, 1])."""
+    reversal_probability: float = 0.01
+    """Per-step probability of reversing early once the handle moves (partial strokes)."""
+    end_dwell_steps: int = 5
+    """Steps spent at an end of the handle's range before reversing."""
+    phase_step_limit: int = 150
+    """A phase that has not reached its end after this many steps is reversed anyway."""
+    end_tolerance: float = 0.01
+    """Distance (m, along the handle's motion) at which an end of the range counts as reached."""
+    stall_steps: int = 8
+    """The handle counts as stalled (at an end) after this many steps with little travel..."""
+    stall_distance: float = 0.002
+    """...namely less than this travel (m) along its motion."""
+    retreat_height: float = 0.15
+    """At each reversal the hand first rises this far (m) above the handle."""
+
+    def validate(self) -> None:
+        if self.action_noise < 0:
+            raise ConfigError(f"behaviour.action_noise must be >= 0, got {self.action_noise}")
+        if not 0 <= self.reversal_probability <= 1:
+            raise ConfigError(f"behaviour.reversal_probability must be in [0, 1], got {self.reversal_probability}")
+        for name in ("end_dwell_steps", "phase_step_limit", "stall_steps"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"behaviour.{name} must be >= 1, got {getattr(self, name)}")
+
+
+@dataclass
+class CollectConfig:
+    """Roll out MetaWorld tasks and log thresholded (image, -distance) samples as LeRobot datasets.
+
+    Example: clipft collect --task window-open --samples 4000 --output outputs/datasets
+    """
+
+    task: str = "window-open"
+    """Task(s): a short name (drawer-open), a comma list, 'all' (the paper's six), or a MetaWorld v3 id with --t1/--t2."""
+    samples: int = 4000
+    """M: samples to collect per task (paper Algorithm 1); the paper used 1e5 images over six tasks."""
+    output: str = "outputs/datasets"
+    """Folder that receives one LeRobot dataset per task, at OUTPUT/<task>."""
+    threshold: float = 0.001
+    """delta_y (m): a sample at step k is kept only when |y[k] - y[k-1]| > delta_y."""
+    image_size: int = 224
+    """Square image side in pixels."""
+    camera: Camera = "corner4"
+    """MetaWorld camera (corner* images are flipped upright)."""
+    seed: int = 1000
+    """Base seed: rollout e uses variation (e mod 50) of MT1(seed + floor(e / 50)). Evaluation starts at seed 0, so the default keeps collection variations disjoint from it."""
+    episode_steps: int = 400
+    """Control steps per behaviour rollout (each rollout is one LeRobot episode)."""
+    workers: int = 1
+    """Processes collecting in parallel; their shards are merged into one dataset per task."""
+    shard: str = "0/1"
+    """'i/N': this machine's part (0 <= i < N) of a job split over N machines; merge the outputs with `clipft merge`."""
+    resume: bool = False
+    """Continue existing datasets in OUTPUT up to M samples (without it an existing dataset is an error)."""
+    t1: str | None = None
+    """Instruction text T1 for a task outside the table (with --t2)."""
+    t2: str | None = None
+    """Opposite text T2 for a task outside the table (with --t1)."""
+    push_to_hub: str | None = None
+    """Hub repo id to publish to (one task: exactly this id; several: ID-<task>)."""
+    private: bool = False
+    """Create the Hub repo private."""
+    behaviour: BehaviourConfig = field(default_factory=BehaviourConfig)
+    """Behaviour-policy settings."""
+
+    def tasks(self) -> list[TaskSpec]:
+        return resolve_tasks(self.task, self.t1, self.t2)
+
+    def shard_index_and_count(self) -> tuple[int, int]:
+        try:
+            index_text, count_text = self.shard.split("/")
+            index, count = int(index_text), int(count_text)
+        except ValueError:
+            raise ConfigError(f"--shard must look like i/N with integers (e.g. 0/2), got {self.shard!r}") from None
+        if count < 1 or not 0 <= index < count:
+            raise ConfigError(f"--shard i/N needs N >= 1 and 0 <= i < N, got {self.shard!r}")
+        return index, count
+
+    def task_root(self, task: TaskSpec) -> Path:
+        return Path(self.output) / task.name
+
+    def validate(self) -> None:
+        """Check every value before anything is written; raise ConfigError (or TaskError) saying what is accepted."""
+        self.tasks()
+        if self.samples <= 0:
+            raise ConfigError(f"--samples (M) must be a positive integer, got {self.samples}")
+        if not self.threshold > 0:
+            raise ConfigError(f"--threshold (delta_y) must be > 0 metres, got {self.threshold}")
+        if not MIN_IMAGE_SIZE <= self.image_size <= MAX_IMAGE_SIZE:
+            raise ConfigError(
+                f"--image-size must be between {MIN_IMAGE_SIZE} and {MAX_IMAGE_SIZE} pixels, got {self.image_size}"
+            )
+        if self.camera not in Camera.__args__:
+            raise ConfigError(
+                f"--camera {self.camera!r} is not a MetaWorld camera; use one of {', '.join(Camera.__args__)}"
+            )
+        if self.episode_steps < 1:
+            raise ConfigError(f"--episode-steps must be >= 1, got {self.episode_steps}")
+        if self.workers < 1:
+            raise ConfigError(f"--workers must be >= 1, got {self.workers}")
+        self.shard_index_and_count()
+        self.behaviour.validate()
+        check_writable(Path(self.output))
+
+
+def check_writable(folder: Path) -> None:
+    """Fail early, with the path, if ``folder`` cannot be created or written."""
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigError(f"--output {folder}: {existing} exists and is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigError(f"--output {folder}: {existing} is not writable; choose a folder you can write to")

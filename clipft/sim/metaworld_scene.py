@@ -1,0 +1,201 @@
+"""MetaWorld v3 scenes as clipft sees them: named observations and the one rendering function.
+
+Collection and evaluation both go through :class:`MetaWorldScene`, so the images a model is
+trained on are exactly the images the controller scores at evaluation time (same camera,
+size, flip, hidden goal marker and render settings).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from clipft.tasks import TaskSpec
+
+CAMERAS = ("corner4", "corner", "corner2", "corner3", "topview", "behindGripper", "gripperPOV")
+"""Cameras of MetaWorld's Sawyer scenes. corner4 (the default) shows arm, handle and fixture."""
+
+FLIPPED_CAMERAS = frozenset({"corner", "corner2", "corner3", "corner4"})
+"""Cameras whose images come out rotated 180 degrees and are flipped upright."""
+
+VARIATIONS_PER_SEED = 50
+"""MetaWorld's MT1 benchmark draws 50 object/goal variations per seed."""
+
+GL_HELP = (
+    "MuJoCo could not open an OpenGL context for offscreen rendering. On Debian/Ubuntu install "
+    "EGL with `apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1` and set MUJOCO_GL=egl "
+    "(clipft's default), or install `libosmesa6` and set MUJOCO_GL=osmesa."
+)
+
+
+class RenderBackendError(RuntimeError):
+    """No usable OpenGL backend for MuJoCo's offscreen renderer."""
+
+
+def select_gl_backend() -> str:
+    """Choose MuJoCo's GL backend before mujoco is imported (EGL unless the user set one)."""
+    return os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+select_gl_backend()  # before anything imports mujoco (metaworld does, on import)
+
+
+@dataclass(frozen=True)
+class Observation:
+    """A MetaWorld observation split into named parts (the 39-vector's layout, in one place)."""
+
+    robot_position: np.ndarray
+    """End-effector (hand body) position, obs[0:3]."""
+    gripper_opening: float
+    """Gripper opening, obs[3]."""
+    object_position: np.ndarray
+    """Handle position, obs[4:7]."""
+    target_position: np.ndarray
+    """The handle's goal position (the environment's ``_target_pos``)."""
+    raw: np.ndarray
+    """The full 39-vector, as MetaWorld's scripted policies expect it."""
+
+    @staticmethod
+    def from_env(env, raw: np.ndarray) -> Observation:
+        return Observation(
+            robot_position=np.asarray(raw[0:3], dtype=np.float64).copy(),
+            gripper_opening=float(raw[3]),
+            object_position=np.asarray(raw[4:7], dtype=np.float64).copy(),
+            target_position=np.asarray(env._target_pos, dtype=np.float64).copy(),
+            raw=np.asarray(raw, dtype=np.float64).copy(),
+        )
+
+    @property
+    def y(self) -> float:
+        """The paper's label y = -||r_o - x_o||: minus the 3D handle-to-target distance."""
+        return -float(np.linalg.norm(self.target_position - self.object_position))
+
+
+@dataclass(frozen=True)
+class Variation:
+    """One MetaWorld task variation: ``MT1(env_id, seed=seed).train_tasks[index]``."""
+
+    seed: int
+    index: int
+
+    @staticmethod
+    def for_episode(base_seed: int, episode: int) -> Variation:
+        """Episode ``e`` of a run seeded ``s`` uses variation ``e % 50`` of ``MT1(seed=s + e // 50)``."""
+        return Variation(seed=base_seed + episode // VARIATIONS_PER_SEED, index=episode % VARIATIONS_PER_SEED)
+
+
+def _import_torch_before_gl() -> None:
+    """Import torch (and triton) before the first GL context exists.
+
+    Mesa's llvmpipe and triton each carry LLVM; importing triton after llvmpipe has loaded
+    segfaults (seen with torch 2.14 + Mesa 22). Loading torch first is harmless.
+    """
+    try:
+        import torch  # noqa: F401
+        import torchvision  # noqa: F401  (lerobot and open_clip import it, and it pulls in triton)
+    except ImportError:
+        pass
+
+
+def load_simulator():
+    """Import mujoco (and so metaworld) safely: GL backend chosen, torch first, clear errors."""
+    select_gl_backend()
+    _import_torch_before_gl()
+    try:
+        import mujoco
+    except RuntimeError as error:  # e.g. "invalid value for environment variable MUJOCO_GL"
+        raise RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})") from error
+    return mujoco
+
+
+@lru_cache(maxsize=4)
+def _benchmark(env_id: str, seed: int):
+    load_simulator()
+    import metaworld
+
+    return metaworld.MT1(env_id, seed=seed)
+
+
+def metaworld_task_ids() -> list[str]:
+    """All MetaWorld v3 environment ids."""
+    load_simulator()
+    from metaworld.env_dict import ALL_V3_ENVIRONMENTS
+
+    return sorted(ALL_V3_ENVIRONMENTS)
+
+
+class MetaWorldScene:
+    """One MetaWorld environment with clipft's camera and fast offscreen renderer."""
+
+    def __init__(self, task: TaskSpec, camera: str = "corner4", image_size: int = 224, max_steps: int | None = None):
+        if camera not in CAMERAS:
+            raise ValueError(f"unknown camera {camera!r}; MetaWorld cameras: {', '.join(CAMERAS)}")
+        mujoco = load_simulator()
+
+        self.task = task
+        self.camera = camera
+        self.image_size = image_size
+        self._mujoco = mujoco
+        self._benchmark_seed: int | None = None
+        benchmark = _benchmark(task.env_id, 0)
+        self.env = benchmark.train_classes[task.env_id]()
+        self.env.max_path_length = max_steps if max_steps is not None else task.episode_steps
+        model = self.env.model
+        # Fast settings: no multisampling (set before the renderer allocates its buffers),
+        # no shadows or reflections. ~10x faster on llvmpipe, same geometry.
+        model.vis.quality.offsamples = 0
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, image_size)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, image_size)
+        for site in (
+            "goal",
+            "goal_reach",
+            "goal_push",
+            "goal_pick_place",
+        ):  # hide goal markers: the model must not see the answer
+            try:
+                model.site(site).rgba[3] = 0.0
+            except KeyError:  # not every MetaWorld scene has every marker
+                pass
+        try:
+            self._renderer = mujoco.Renderer(model, image_size, image_size)
+        except Exception as error:  # mujoco raises FatalError or RuntimeError depending on the backend
+            raise RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})") from error
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self._flip = camera in FLIPPED_CAMERAS
+
+    def reset(self, variation: Variation) -> Observation:
+        """Reset into a task variation and return the first (fresh) observation."""
+        benchmark = _benchmark(self.task.env_id, variation.seed)
+        self.env.set_task(benchmark.train_tasks[variation.index])
+        self.env.reset()
+        # The first observation after reset can be stale (window-close reports the handle
+        # at x=0.01 while it is at 0.21): recompute positions, then read a fresh observation.
+        self._mujoco.mj_forward(self.env.model, self.env.data)
+        raw = self.env._get_obs()
+        return Observation.from_env(self.env, raw)
+
+    def step(self, action: np.ndarray) -> tuple[Observation, dict]:
+        """Apply one action (xyz mocap delta in [-1, 1] x 0.01 m, gripper effort)."""
+        raw, _reward, _terminated, _truncated, info = self.env.step(np.asarray(action, dtype=np.float32))
+        return Observation.from_env(self.env, raw), info
+
+    def render(self) -> np.ndarray:
+        """The camera image as uint8 (H, W, 3): what the collector stores and the controller sees."""
+        self._renderer.update_scene(self.env.data, camera=self.camera)
+        image = self._renderer.render()
+        if self._flip:
+            image = image[::-1, ::-1]
+        return np.ascontiguousarray(image)
+
+    def success_distance(self, observation: Observation) -> float:
+        """Handle-to-target distance along the handle's motion (the paper's success rule)."""
+        offset = observation.target_position - observation.object_position
+        return self.task.success_distance_of(tuple(float(value) for value in offset))
+
+    def close(self) -> None:
+        self._renderer.close()
+        self.env.close()

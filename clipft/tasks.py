@@ -1,0 +1,156 @@
+"""The task table: short names, MetaWorld ids, the paper's texts and success rules.
+
+Everything that differs between tasks lives here, so the collector, the trainer and the
+evaluator agree on names, prompts and what counts as success. This module imports nothing
+heavy: the CLI reads it to validate flags before torch or mujoco are loaded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One task: what to roll out, what to say about it, and when it is solved."""
+
+    name: str
+    """Short name used on the command line, e.g. ``drawer-open``."""
+    env_id: str
+    """MetaWorld v3 environment id, e.g. ``drawer-open-v3``."""
+    t1: str
+    """Instruction text T1 (paper Table 3)."""
+    t2: str
+    """Opposite text T2 (paper Table 3)."""
+    success_distance: float
+    """Handle-to-target tolerance of the paper's success rule, in metres."""
+    success_axes: tuple[int, ...]
+    """World axes (0=x, 1=y, 2=z) along which the success distance is measured.
+
+    The paper states a 3D distance, but in MetaWorld v3 the handle-to-target offset off the
+    handle's line of motion is constant over all variations (drawer 0.050 m in z, window
+    0.095 m in y), larger than the tolerance, so the 3D rule can never be met. The distance
+    is therefore measured along the handle's motion: drawer |dy|, window |dx|, door |dxy|.
+    """
+    episode_steps: int
+    """Control steps of an evaluation episode (paper section 4.2: 1,000; 500 for windows)."""
+    expert: str | None
+    """MetaWorld scripted-policy class that moves the handle towards the goal."""
+    reverse_expert: str | None
+    """Scripted-policy class that moves the handle back, away from the goal."""
+
+    def success_distance_of(self, handle_to_target: tuple[float, float, float]) -> float:
+        """The paper's success distance: the norm of the offset along ``success_axes``."""
+        return sum(handle_to_target[axis] ** 2 for axis in self.success_axes) ** 0.5
+
+
+def _paper_task(
+    name: str, reverse: str, t1: str, t2: str, distance: float, axes: tuple[int, ...], steps: int
+) -> TaskSpec:
+    def policy_class(short_name: str) -> str:
+        words = "".join(word.capitalize() for word in short_name.split("-"))
+        return f"Sawyer{words}V3Policy"
+
+    return TaskSpec(
+        name=name,
+        env_id=f"{name}-v3",
+        t1=t1,
+        t2=t2,
+        success_distance=distance,
+        success_axes=axes,
+        episode_steps=steps,
+        expert=policy_class(name),
+        reverse_expert=policy_class(reverse),
+    )
+
+
+DRAWER_OPEN_TEXT = "open a drawer with a drawer handle"
+DRAWER_CLOSE_TEXT = "close a drawer with a drawer handle"
+DOOR_OPEN_TEXT = "open a door with a door handle"
+DOOR_CLOSE_TEXT = "close a door with a door handle"
+WINDOW_OPEN_TEXT = "open a window in the left direction"
+WINDOW_CLOSE_TEXT = "close a window in the right direction"
+
+PAPER_TASKS: dict[str, TaskSpec] = {
+    task.name: task
+    for task in (
+        _paper_task("drawer-close", "drawer-open", DRAWER_CLOSE_TEXT, DRAWER_OPEN_TEXT, 0.03, (1,), 1000),
+        _paper_task("drawer-open", "drawer-close", DRAWER_OPEN_TEXT, DRAWER_CLOSE_TEXT, 0.03, (1,), 1000),
+        _paper_task("door-close", "door-open", DOOR_CLOSE_TEXT, DOOR_OPEN_TEXT, 0.05, (0, 1), 1000),
+        _paper_task("door-open", "door-close", DOOR_OPEN_TEXT, DOOR_CLOSE_TEXT, 0.05, (0, 1), 1000),
+        _paper_task("window-close", "window-open", WINDOW_CLOSE_TEXT, WINDOW_OPEN_TEXT, 0.05, (0,), 500),
+        _paper_task("window-open", "window-close", WINDOW_OPEN_TEXT, WINDOW_CLOSE_TEXT, 0.05, (0,), 500),
+    )
+}
+"""The six tasks of the paper's multitask simulation (section 4), in the paper's order."""
+
+
+class TaskError(ValueError):
+    """A task name or task definition that cannot be used."""
+
+
+def custom_task(env_id: str, t1: str, t2: str, success_distance: float = 0.05, episode_steps: int = 500) -> TaskSpec:
+    """A MetaWorld v3 task outside the table, given by its id and two texts.
+
+    Its success distance is the 3D handle-to-target distance; its behaviour policy is the
+    task's own scripted expert, reversed by noisy random exploration (no opposite expert).
+    """
+    if not env_id.endswith("-v3"):
+        raise TaskError(f"task {env_id!r}: a task outside the table must be a MetaWorld v3 id ending in '-v3'")
+    if not t1.strip() or not t2.strip():
+        raise TaskError(f"task {env_id!r}: --t1 and --t2 must both be non-empty texts")
+    if t1.strip() == t2.strip():
+        raise TaskError(f"task {env_id!r}: --t1 and --t2 must differ (got {t1!r} twice)")
+    name = env_id[: -len("-v3")]
+    words = "".join(word.capitalize() for word in name.split("-"))
+    return TaskSpec(
+        name=name,
+        env_id=env_id,
+        t1=t1.strip(),
+        t2=t2.strip(),
+        success_distance=success_distance,
+        success_axes=(0, 1, 2),
+        episode_steps=episode_steps,
+        expert=f"Sawyer{words}V3Policy",
+        reverse_expert=None,
+    )
+
+
+def resolve_tasks(selection: str, t1: str | None = None, t2: str | None = None) -> list[TaskSpec]:
+    """Turn ``--task`` (a name, a comma list, ``all``, or a MetaWorld id) into task specs.
+
+    Raises:
+        TaskError: an unknown name (the message lists the valid ones), texts given for
+            more than one task, or a task outside the table without both texts.
+    """
+    names = [part.strip() for part in selection.split(",") if part.strip()]
+    if not names:
+        raise TaskError(
+            f"--task is empty; give one of: all, {', '.join(PAPER_TASKS)}, or a MetaWorld v3 id with --t1/--t2"
+        )
+    if names == ["all"]:
+        names = list(PAPER_TASKS)
+    if len(set(names)) != len(names):
+        raise TaskError(f"--task {selection!r} names a task twice")
+    texts_given = t1 is not None or t2 is not None
+    if texts_given and len(names) != 1:
+        raise TaskError("--t1/--t2 define the texts of one task; give a single --task with them")
+    tasks = []
+    for name in names:
+        short = name[: -len("-v3")] if name.endswith("-v3") and name[: -len("-v3")] in PAPER_TASKS else name
+        if short in PAPER_TASKS and not texts_given:
+            tasks.append(PAPER_TASKS[short])
+        elif texts_given:
+            if t1 is None or t2 is None:
+                raise TaskError(f"task {name!r}: give both --t1 and --t2")
+            base = PAPER_TASKS.get(short)
+            if base is not None:  # the paper's task with user texts: keep its success rule
+                tasks.append(TaskSpec(**{**base.__dict__, "t1": t1.strip(), "t2": t2.strip()}))
+            else:
+                tasks.append(custom_task(name if name.endswith("-v3") else f"{name}-v3", t1, t2))
+        else:
+            raise TaskError(
+                f"unknown task {name!r}; valid tasks: all, {', '.join(PAPER_TASKS)}; "
+                "any other MetaWorld v3 task needs its id and texts: --task ID-v3 --t1 TEXT --t2 TEXT"
+            )
+    return tasks

@@ -1,0 +1,72 @@
+"""Shared test set-up: headless rendering, no Hub access, a fake scene for collector logic."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+from dataclasses import dataclass  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+
+@dataclass(frozen=True)
+class FakeObservation:
+    robot_position: np.ndarray
+    gripper_opening: float
+    object_position: np.ndarray
+    target_position: np.ndarray
+    raw: np.ndarray
+
+    @property
+    def y(self) -> float:
+        return -float(np.linalg.norm(self.target_position - self.object_position))
+
+
+class FakeScene:
+    """A 1-D world: the handle sits at x = positions[k] at step k, the target at x = 0."""
+
+    def __init__(self, positions: list[float], image_size: int = 8):
+        self.positions = positions
+        self.image_size = image_size
+        self.step_index = 0
+
+    def _observation(self) -> FakeObservation:
+        x = self.positions[self.step_index]
+        return FakeObservation(
+            robot_position=np.array([x, 0.0, 0.0]),
+            gripper_opening=1.0,
+            object_position=np.array([x, 0.0, 0.0]),
+            target_position=np.zeros(3),
+            raw=np.zeros(39),
+        )
+
+    def reset(self, variation) -> FakeObservation:
+        self.step_index = 0
+        return self._observation()
+
+    def step(self, action):
+        self.step_index += 1
+        return self._observation(), {"success": False}
+
+    def render(self) -> np.ndarray:
+        return np.full((self.image_size, self.image_size, 3), self.step_index % 256, dtype=np.uint8)
+
+    def success_distance(self, observation) -> float:
+        return abs(float(observation.object_position[0]))
+
+
+class FixedPolicy:
+    def reset(self, first) -> None:
+        pass
+
+    def act(self, observation) -> np.ndarray:
+        return np.zeros(4, dtype=np.float32)
+
+
+@pytest.fixture
+def fake_scene_factory():
+    return FakeScene

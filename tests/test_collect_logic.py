@@ -1,0 +1,101 @@
+"""Collector logic without the simulator: thresholding, scheduling, stop handling."""
+
+import os
+import signal
+
+import numpy as np
+import pytest
+from conftest import FakeScene, FixedPolicy
+
+from clipft.collect.collector import StopRequest, episode_schedule, rollout, shard_target
+from clipft.collect.config import CollectConfig
+from clipft.tasks import PAPER_TASKS
+
+
+def collect_frames(positions, threshold, steps=None):
+    cfg = CollectConfig(threshold=threshold, episode_steps=steps or len(positions) - 1)
+    scene = FakeScene(positions)
+    return list(rollout(scene, FixedPolicy(), PAPER_TASKS["drawer-open"], cfg, 0, StopRequest()))
+
+
+def test_threshold_keeps_exactly_the_steps_whose_y_changed_enough():
+    positions = [0.30, 0.30, 0.2995, 0.29, 0.29, 0.2895, 0.31, 0.3105]
+    frames = collect_frames(positions, threshold=0.001)
+    y = -np.abs(np.array(positions))
+    expected_steps = [k for k in range(1, len(positions)) if abs(y[k] - y[k - 1]) > 0.001]
+    assert [int(frame["rollout_step"][0]) for frame in frames] == expected_steps == [3, 6]
+    for frame in frames:
+        k = int(frame["rollout_step"][0])
+        assert frame["y"][0] == pytest.approx(y[k])
+        assert frame["y_previous"][0] == pytest.approx(y[k - 1])
+        assert abs(frame["y"][0] - frame["y_previous"][0]) > 0.001
+        assert frame["observation.image"][0, 0, 0] == k  # the image is rendered at step k, not k-1
+
+
+def test_threshold_is_strict_and_symmetric():
+    # moves of exactly delta are dropped; towards and away moves are both kept
+    positions = [0.5, 0.49, 0.48, 0.50, 0.52]
+    frames = collect_frames(positions, threshold=0.01 + 1e-9)
+    assert [int(frame["rollout_step"][0]) for frame in frames] == [3, 4]
+    frames = collect_frames(positions, threshold=0.005)
+    directions = np.sign([frame["y"][0] - frame["y_previous"][0] for frame in frames])
+    assert set(directions) == {1.0, -1.0}
+
+
+def test_frames_carry_positions_success_and_text():
+    frames = collect_frames([0.2, 0.1, 0.02], threshold=0.001)
+    last = frames[-1]
+    assert last["task"] == PAPER_TASKS["drawer-open"].t1
+    assert last["success_distance"][0] == pytest.approx(0.02)
+    assert bool(last["success"][0]) is True  # 0.02 <= drawer tolerance 0.03
+    assert bool(frames[0]["success"][0]) is False
+    assert last["object_position"].dtype == np.float32 and last["object_position"].shape == (3,)
+
+
+def test_stop_request_ends_a_rollout_at_the_next_step():
+    stop = StopRequest()
+    cfg = CollectConfig(threshold=0.001, episode_steps=5)
+    frames = rollout(FakeScene([0.0, 0.1, 0.2, 0.3, 0.4, 0.5]), FixedPolicy(), PAPER_TASKS["drawer-open"], cfg, 0, stop)
+    first = next(frames)
+    stop.event.set()
+    assert int(first["rollout_step"][0]) == 1
+    assert list(frames) == []
+
+
+def test_signals_set_the_stop_flag_and_handlers_are_restored():
+    before = signal.getsignal(signal.SIGTERM)
+    with StopRequest() as stop:
+        assert not stop
+        os.kill(os.getpid(), signal.SIGTERM)
+        assert stop
+    assert signal.getsignal(signal.SIGTERM) is before
+
+
+def take(iterator, count):
+    return [next(iterator) for _ in range(count)]
+
+
+def test_schedule_starts_after_used_rollouts_and_never_overlaps():
+    used = {0, 1, 2, 7}
+    workers = [take(episode_schedule(used, (0, 1), worker, 3), 20) for worker in range(3)]
+    everything = [episode for schedule in workers for episode in schedule]
+    assert len(set(everything)) == len(everything)
+    assert min(everything) == 8
+
+
+def test_schedule_splits_over_machines_and_workers():
+    seen = []
+    for shard in range(3):
+        for worker in range(2):
+            episodes = take(episode_schedule(set(), (shard, 3), worker, 2), 10)
+            assert all(episode % 3 == shard for episode in episodes)
+            seen += episodes
+    assert len(set(seen)) == len(seen)
+    assert set(range(30)) <= set(seen)
+
+
+@pytest.mark.parametrize("total, count", [(10, 3), (7, 7), (5, 8), (16667, 2)])
+def test_shard_targets_add_up(total, count):
+    parts = [shard_target(total, index, count) for index in range(count)]
+    assert sum(parts) == total
+    assert max(parts) - min(parts) <= 1

@@ -1,0 +1,287 @@
+"""Real MetaWorld collection: datasets that plain lerobot reloads, thresholds, coverage, resume.
+
+Marked ``metaworld`` (deselect with ``-m "not metaworld"``); CI runs them.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from clipft.collect.collector import StopRequest, behaviour_policy, collect, push_dataset, rollout
+from clipft.collect.config import CollectConfig, ConfigError
+from clipft.collect.dataset import DatasetMeta, dataset_features, load_samples
+from clipft.tasks import PAPER_TASKS
+
+pytestmark = pytest.mark.metaworld
+
+SMALL = {"image_size": 64, "episode_steps": 300}
+
+
+class Progress:
+    """Progress stand-in; ``on_update`` lets a test act when a rollout is saved."""
+
+    def __init__(self, on_update=None):
+        self.on_update = on_update
+        self.updates = 0
+
+    def __call__(self, **kwargs):
+        return self
+
+    def update(self, count):
+        self.updates += 1
+        if self.on_update:
+            self.on_update(self.updates)
+
+    def set_postfix_str(self, text):
+        pass
+
+    def close(self):
+        pass
+
+
+def load(root, task):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    return LeRobotDataset(f"clipft/metaworld-{task}", root=root)
+
+
+@pytest.fixture(scope="module")
+def six_task_datasets(tmp_path_factory):
+    output = tmp_path_factory.mktemp("six")
+    cfg = CollectConfig(task="all", samples=150, output=str(output), **SMALL)
+    results = collect(cfg, progress_factory=Progress())
+    return cfg, results
+
+
+def test_six_tasks_reload_with_plain_lerobot(six_task_datasets):
+    cfg, results = six_task_datasets
+    assert [result.task for result in results] == list(PAPER_TASKS)
+    expected_keys = set(dataset_features(cfg.image_size)) | {
+        "task",
+        "timestamp",
+        "frame_index",
+        "episode_index",
+        "index",
+        "task_index",
+    }
+    for result in results:
+        assert result.complete and result.samples == cfg.samples
+        dataset = load(result.root, result.task)
+        assert dataset.num_frames == cfg.samples
+        assert dataset.meta.info["codebase_version"] == "v3.0"
+        sample = dataset[len(dataset) // 2]
+        assert set(sample) == expected_keys
+        assert tuple(sample["observation.image"].shape) == (3, cfg.image_size, cfg.image_size)
+        assert sample["task"] == PAPER_TASKS[result.task].t1
+        for key in ("robot_position", "object_position", "target_position"):
+            assert tuple(sample[key].shape) == (3,)
+        meta = DatasetMeta.read(result.root)
+        assert (meta.t1, meta.t2, meta.delta_y, meta.camera, meta.image_size) == (
+            PAPER_TASKS[result.task].t1,
+            PAPER_TASKS[result.task].t2,
+            cfg.threshold,
+            cfg.camera,
+            cfg.image_size,
+        )
+        assert meta.config["samples"] == cfg.samples and meta.clipft_version
+        assert (result.root / "README.md").is_file() and (result.root / "y_histogram.png").stat().st_size > 1000
+
+
+def test_every_sample_obeys_the_threshold_and_both_directions_exist(six_task_datasets):
+    cfg, results = six_task_datasets
+    for result in results:
+        columns = load_samples(
+            result.root, ["y", "y_previous", "object_position", "target_position", "success", "success_distance"]
+        )
+        y = columns["y"].reshape(-1)
+        change = y - columns["y_previous"].reshape(-1)
+        assert np.all(np.abs(change) > cfg.threshold), result.task
+        assert (change > 0).sum() > 10 and (change < 0).sum() > 10, result.task
+        distance = np.linalg.norm(np.stack(columns["target_position"]) - np.stack(columns["object_position"]), axis=1)
+        np.testing.assert_allclose(y, -distance, atol=1e-5)
+        task = PAPER_TASKS[result.task]
+        np.testing.assert_array_equal(
+            columns["success"].reshape(-1), columns["success_distance"].reshape(-1) <= task.success_distance
+        )
+
+
+def test_stored_images_are_what_the_renderer_shows(six_task_datasets, tmp_path):
+    """Replaying a rollout from its seed re-renders exactly the stored images (one render path)."""
+    from clipft.sim.metaworld_scene import MetaWorldScene
+
+    cfg, results = six_task_datasets
+    result = results[1]
+    dataset = load(result.root, result.task)
+    first_episode = dataset.meta.episodes[0]
+    stored = [
+        dataset[index] for index in range(first_episode["dataset_from_index"], first_episode["dataset_from_index"] + 5)
+    ]
+    task = PAPER_TASKS[result.task]
+    scene = MetaWorldScene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps)
+    episode = int(stored[0]["rollout_episode"])
+    replay = rollout(scene, behaviour_policy(task, cfg, episode), task, cfg, episode, StopRequest())
+    for sample, frame in zip(stored, replay, strict=False):  # replay yields the whole rollout
+        image = (sample["observation.image"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+        np.testing.assert_array_equal(image, frame["observation.image"])
+        assert float(sample["y"]) == pytest.approx(float(frame["y"][0]))
+    scene.close()
+
+
+def test_interrupted_run_resumes_to_exactly_m_with_the_same_samples(tmp_path):
+    samples = 260
+    reference = collect(
+        CollectConfig(task="drawer-close", samples=samples, output=str(tmp_path / "reference"), **SMALL),
+        progress_factory=Progress(),
+    )[0]
+
+    output = tmp_path / "interrupted"
+    cfg = CollectConfig(task="drawer-close", samples=samples, output=str(output), **SMALL)
+    interrupt = Progress(on_update=lambda updates: updates == 1 and os.kill(os.getpid(), signal.SIGINT))
+    first = collect(cfg, progress_factory=interrupt)[0]
+    assert not first.complete and 0 < first.samples < samples
+    assert load(first.root, "drawer-close").num_frames == first.samples  # finalized and valid after Ctrl-C
+
+    with pytest.raises(ConfigError, match="--resume"):
+        collect(cfg, progress_factory=Progress())
+    assert load(first.root, "drawer-close").num_frames == first.samples  # untouched
+
+    resumed = collect(
+        CollectConfig(task="drawer-close", samples=samples, output=str(output), resume=True, **SMALL),
+        progress_factory=Progress(),
+    )[0]
+    assert resumed.complete and resumed.samples == samples
+    after, before = (
+        load_samples(resumed.root, ["y", "rollout_episode", "rollout_step"]),
+        load_samples(reference.root, ["y", "rollout_episode", "rollout_step"]),
+    )
+    for key in after:
+        np.testing.assert_array_equal(after[key], before[key])
+
+    again = collect(
+        CollectConfig(task="drawer-close", samples=samples, output=str(output), resume=True, **SMALL),
+        progress_factory=Progress(),
+    )[0]
+    assert again.samples == samples  # resuming a complete dataset adds nothing
+
+
+def test_resume_with_other_settings_is_refused(tmp_path):
+    collect(CollectConfig(task="window-open", samples=30, output=str(tmp_path), **SMALL), progress_factory=Progress())
+    with pytest.raises(ConfigError, match="threshold"):
+        collect(
+            CollectConfig(task="window-open", samples=60, output=str(tmp_path), resume=True, threshold=0.002, **SMALL),
+            progress_factory=Progress(),
+        )
+
+
+def test_two_workers_merge_into_one_dataset(tmp_path):
+    cfg = CollectConfig(task="door-open", samples=200, output=str(tmp_path), workers=2, **SMALL)
+    result = collect(cfg, progress_factory=Progress())[0]
+    assert result.complete and result.samples == 200
+    dataset = load(result.root, "door-open")
+    assert dataset.num_frames == 200
+    episodes = load_samples(result.root, ["rollout_episode"])["rollout_episode"].reshape(-1)
+    assert len(np.unique(episodes)) == dataset.num_episodes  # each rollout once
+    assert not (tmp_path / ".shards").exists()
+    assert DatasetMeta.read(result.root).samples_target == 200
+
+
+def test_shards_over_machines_merge(tmp_path):
+    from clipft.cli import main
+
+    for index in range(2):
+        cfg = CollectConfig(
+            task="window-close", samples=81, output=str(tmp_path / f"part{index}"), shard=f"{index}/2", **SMALL
+        )
+        assert collect(cfg, progress_factory=Progress())[0].samples == (41 if index == 0 else 40)
+    destination = tmp_path / "all" / "window-close"
+    assert (
+        main(
+            [
+                "merge",
+                str(tmp_path / "part0" / "window-close"),
+                str(tmp_path / "part1" / "window-close"),
+                "--output",
+                str(destination),
+            ]
+        )
+        == 0
+    )
+    assert load(destination, "window-close").num_frames == 81
+    episodes = load_samples(destination, ["rollout_episode"])["rollout_episode"].reshape(-1)
+    assert set(np.unique(episodes) % 2) == {0, 1}
+    assert (
+        main(
+            [
+                "merge",
+                str(tmp_path / "part0" / "window-close"),
+                str(tmp_path / "part0" / "window-close"),
+                "--output",
+                str(tmp_path / "dup"),
+            ]
+        )
+        == 2
+    )
+    assert not (tmp_path / "dup").exists()
+
+
+def test_merging_the_same_shard_twice_is_refused(tmp_path):
+    from clipft.collect.dataset import MergeError, merge_datasets
+
+    result = collect(
+        CollectConfig(task="window-close", samples=20, output=str(tmp_path), **SMALL), progress_factory=Progress()
+    )[0]
+    with pytest.raises(MergeError, match="both hold rollout"):
+        merge_datasets([result.root, result.root], tmp_path / "merged", "clipft/x", samples_target=40)
+    assert not (tmp_path / "merged").exists()
+
+
+def test_custom_task_with_its_own_texts(tmp_path):
+    cfg = CollectConfig(
+        task="button-press-v3",
+        t1="press the button",
+        t2="release the button",
+        samples=20,
+        output=str(tmp_path),
+        **SMALL,
+    )
+    result = collect(cfg, progress_factory=Progress())[0]
+    meta = DatasetMeta.read(result.root)
+    assert (meta.env_id, meta.t1, meta.t2) == ("button-press-v3", "press the button", "release the button")
+    assert load(result.root, "button-press").num_frames == 20
+
+
+def test_unknown_metaworld_id_is_refused_before_writing(tmp_path):
+    cfg = CollectConfig(task="levitate-v3", t1="up", t2="down", samples=5, output=str(tmp_path / "out"))
+    with pytest.raises(ConfigError, match="not a MetaWorld v3 task"):
+        collect(cfg, progress_factory=Progress())
+    assert not (tmp_path / "out").exists()
+
+
+def test_push_to_hub_goes_up_to_the_upload(tmp_path, monkeypatch):
+    import lerobot.datasets.lerobot_dataset as lerobot_dataset
+
+    calls = []
+
+    class RecordingApi:
+        def __getattr__(self, name):
+            return lambda *args, **kwargs: calls.append((name, kwargs))
+
+    monkeypatch.setattr(lerobot_dataset, "HfApi", RecordingApi)
+    from huggingface_hub import DatasetCard
+
+    monkeypatch.setattr(
+        DatasetCard, "push_to_hub", lambda self, **kwargs: calls.append(("card", {"text": str(self), **kwargs}))
+    )
+    result = collect(
+        CollectConfig(task="drawer-open", samples=20, output=str(tmp_path), **SMALL), progress_factory=Progress()
+    )[0]
+    push_dataset(result.root, "someone/clipft-drawer-open")
+    names = [name for name, _ in calls]
+    assert names[:2] == ["create_repo", "upload_folder"] and "card" in names
+    upload = dict(calls)["upload_folder"]
+    assert upload["repo_id"] == "someone/clipft-drawer-open" and str(upload["folder_path"]) == str(result.root)
+    assert "open a drawer with a drawer handle" in dict(calls)["card"]["text"]

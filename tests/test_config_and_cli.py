@@ -1,0 +1,125 @@
+"""Config validation, YAML specs, flag parsing and CLI error paths (nothing written on error)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from clipft.cli import _normalise_flags, _parse_config, main
+from clipft.collect.config import CollectConfig, ConfigError
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_defaults_validate(tmp_path):
+    CollectConfig(output=str(tmp_path / "out")).validate()
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"samples": 0}, "--samples"),
+        ({"samples": -5}, "positive"),
+        ({"threshold": 0.0}, "--threshold"),
+        ({"threshold": -0.01}, "> 0"),
+        ({"image_size": 8}, "between 32 and 1024"),
+        ({"image_size": 4096}, "between 32 and 1024"),
+        ({"camera": "front"}, "corner4"),
+        ({"workers": 0}, "--workers"),
+        ({"shard": "2/2"}, "0 <= i < N"),
+        ({"shard": "half"}, "i/N"),
+        ({"episode_steps": 0}, "--episode-steps"),
+        ({"task": "drawer-opne"}, "valid tasks"),
+    ],
+)
+def test_bad_values_are_named_with_what_is_accepted(tmp_path, change, message):
+    cfg = CollectConfig(output=str(tmp_path / "out"), **change)
+    with pytest.raises(ValueError, match=message):
+        cfg.validate()
+
+
+def test_unwritable_output_is_an_error(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    with pytest.raises(ConfigError, match="not a folder"):
+        CollectConfig(output=str(blocker / "datasets")).validate()
+
+
+def test_every_dataset_spec_parses_and_validates():
+    specs = sorted((REPO / "datasets").rglob("*.yaml"))
+    assert len(specs) >= 1
+    for spec in specs:
+        assert spec.read_text().splitlines()[0].startswith("# Run: clipft collect")
+        cfg = _parse_config(CollectConfig, [str(spec)])
+        cfg.validate()
+    six = _parse_config(CollectConfig, [str(REPO / "datasets" / "metaworld-6task.yaml")])
+    assert len(six.tasks()) == 6 and six.samples * 6 >= 100_000
+
+
+def test_flags_override_yaml_and_accept_dashes(tmp_path):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("task: drawer-open\nsamples: 10\n")
+    cfg = _parse_config(
+        CollectConfig, [str(spec), "--samples", "20", "--image-size", "64", "--resume", "--behaviour.action-noise=0.3"]
+    )
+    assert (cfg.task, cfg.samples, cfg.image_size, cfg.resume, cfg.behaviour.action_noise) == (
+        "drawer-open",
+        20,
+        64,
+        True,
+        0.3,
+    )
+
+
+def test_bare_switch_before_another_flag():
+    assert _normalise_flags(["--resume", "--task", "all"], {"resume"}) == ["--resume=true", "--task", "all"]
+    assert _normalise_flags(["--resume", "false"], {"resume"}) == ["--resume", "false"]
+
+
+def test_unknown_yaml_key_is_an_error(tmp_path, capsys):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("task: drawer-open\nsampels: 10\n")
+    with pytest.raises((SystemExit, Exception)) as error:
+        _parse_config(CollectConfig, [str(spec)])
+    assert "sampels" in str(error.value) + capsys.readouterr().err
+
+
+def test_cli_errors_exit_2_and_write_nothing(tmp_path, capsys):
+    output = tmp_path / "out"
+    assert main(["collect", "--task", "nope", "--output", str(output)]) == 2
+    assert "valid tasks" in capsys.readouterr().err
+    assert main(["collect", "--samples", "0", "--output", str(output)]) == 2
+    assert main(["collect", "--threshold", "-1", "--output", str(output)]) == 2
+    assert not output.exists()
+    assert main(["frobnicate"]) == 2
+    assert main(["--help"]) == 0
+    assert "collect" in capsys.readouterr().out
+
+
+def test_help_does_not_import_torch_or_mujoco():
+    code = "import sys; from clipft.cli import main; main(['--help']); print(sorted(m for m in ('torch', 'mujoco', 'lerobot', 'metaworld') if m in sys.modules))"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO)
+    assert result.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_collect_help_lists_the_flags(capsys):
+    with pytest.raises(SystemExit):
+        main(["collect", "--help"])
+    out = capsys.readouterr().out
+    for flag in (
+        "--task",
+        "--samples",
+        "--output",
+        "--threshold",
+        "--image_size",
+        "--camera",
+        "--seed",
+        "--workers",
+        "--resume",
+        "--t1",
+        "--t2",
+        "--shard",
+        "--push_to_hub",
+    ):
+        assert flag in out
