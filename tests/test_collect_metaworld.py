@@ -285,3 +285,21 @@ def test_push_to_hub_goes_up_to_the_upload(tmp_path, monkeypatch):
     upload = dict(calls)["upload_folder"]
     assert upload["repo_id"] == "someone/clipft-drawer-open" and str(upload["folder_path"]) == str(result.root)
     assert "open a drawer with a drawer handle" in dict(calls)["card"]["text"]
+
+
+def test_interrupted_workers_keep_their_rollouts_and_resume(tmp_path):
+    cfg = CollectConfig(task="drawer-open", samples=400, output=str(tmp_path), workers=2, **SMALL)
+    interrupt = Progress(on_update=lambda updates: updates == 1 and os.kill(os.getpid(), signal.SIGINT))
+    first = collect(cfg, progress_factory=interrupt)[0]
+    assert 0 < first.samples < 400 and not first.complete
+    assert load(first.root, "drawer-open").num_frames == first.samples
+    assert not (tmp_path / ".shards").exists()  # shards were merged on the way out
+    resumed = collect(CollectConfig(**{**cfg.__dict__, "resume": True}), progress_factory=Progress())[0]
+    assert resumed.complete and load(resumed.root, "drawer-open").num_frames == 400
+    episodes = load_samples(resumed.root, ["rollout_episode", "rollout_step"])
+    pairs = set(
+        zip(
+            episodes["rollout_episode"].reshape(-1).tolist(), episodes["rollout_step"].reshape(-1).tolist(), strict=True
+        )
+    )
+    assert len(pairs) == 400  # no sample stored twice

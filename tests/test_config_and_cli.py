@@ -1,5 +1,6 @@
 """Config validation, YAML specs, flag parsing and CLI error paths (nothing written on error)."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -123,3 +124,29 @@ def test_collect_help_lists_the_flags(capsys):
         "--push_to_hub",
     ):
         assert flag in out
+
+
+def test_missing_gl_backend_names_the_fix_and_writes_nothing(tmp_path):
+    output = tmp_path / "out"
+    environment = {**os.environ, "MUJOCO_GL": "no-such-backend"}
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "clipft.cli",
+            "collect",
+            "--task",
+            "drawer-open",
+            "--samples",
+            "5",
+            "--output",
+            str(output),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env=environment,
+    )
+    assert result.returncode == 2
+    assert "libegl1" in result.stderr and "MUJOCO_GL=egl" in result.stderr
+    assert not output.exists()

@@ -225,7 +225,8 @@ def fill_dataset(
     if stored >= target:
         return stored
     scene = MetaWorldScene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps)
-    dataset = open_dataset(root, task) if root.exists() else create_dataset(root, task, cfg.image_size)
+    created = not root.exists()
+    dataset = create_dataset(root, task, cfg.image_size) if created else open_dataset(root, task)
     meta = DatasetMeta.read(root) if (root / "meta" / "clipft.json").exists() else DatasetMeta.for_task(task, cfg)
     meta.config = dataclasses.asdict(cfg)
     meta.samples_target = target
@@ -253,6 +254,8 @@ def fill_dataset(
             dataset.image_writer = None
             dataset.finalize()
             scene.close()
+            if created and stored_rollouts(root)[0] == 0:
+                shutil.rmtree(root)  # stopped before the first rollout ended: nothing to keep
     return stored_rollouts(root)[0]
 
 
@@ -281,60 +284,84 @@ def shard_target(total: int, index: int, count: int) -> int:
     return total // count + (1 if index < total % count else 0)
 
 
-def _worker_main(
-    root: str, task: TaskSpec, cfg: CollectConfig, target: int, used: list[int], worker: int, event, queue
-) -> None:
-    """Entry point of one collection process (spawned): fills its own shard dataset."""
+@dataclass(frozen=True)
+class ShardJob:
+    """One worker's share of one task: fill ``root`` to ``target`` samples after the ``used`` rollouts."""
+
+    task: TaskSpec
+    root: str
+    target: int
+    used: tuple[int, ...]
+
+
+def _worker_main(jobs: list[ShardJob], cfg: CollectConfig, worker: int, event, queue) -> None:
+    """Entry point of one collection process (spawned once per run): fills its shard of every task."""
     logging.basicConfig(level=logging.WARNING)
     quiet_libraries()
     signal.signal(signal.SIGINT, lambda *_: event.set())  # the parent decides when to stop
     signal.signal(signal.SIGTERM, lambda *_: event.set())
     stop = StopRequest(event)
-    episodes = episode_schedule(set(used), cfg.shard_index_and_count(), worker, cfg.workers)
-    fill_dataset(Path(root), task, cfg, target, episodes, stop, queue.put)
+    for job in jobs:
+        if stop:
+            break
+        episodes = episode_schedule(set(job.used), cfg.shard_index_and_count(), worker, cfg.workers)
+        fill_dataset(Path(job.root), job.task, cfg, job.target, episodes, stop, queue.put)
 
 
-def _collect_task_parallel(
-    task: TaskSpec, cfg: CollectConfig, root: Path, target: int, stop: StopRequest, progress
+def _shard_folder(cfg: CollectConfig, task: TaskSpec) -> Path:
+    return Path(cfg.output) / SHARDS_FOLDER / task.name
+
+
+def _collect_parallel(
+    tasks: list[TaskSpec], cfg: CollectConfig, targets: dict[str, int], stop: StopRequest, progress
 ) -> None:
-    """Collect with ``cfg.workers`` processes into shards, then merge them into ``root``."""
-    shard_folder = Path(cfg.output) / SHARDS_FOLDER / task.name
-    _merge_leftover_shards(task, root, shard_folder, target)
-    stored, used = stored_rollouts(root)
-    remaining = target - stored
-    if remaining <= 0:
+    """Collect every task with ``cfg.workers`` processes (started once), then merge each task's shards.
+
+    Worker w fills OUTPUT/.shards/<task>/worker-w for each task in turn; the shards are merged
+    into OUTPUT/<task> with LeRobot's aggregation when the workers end (normally, on an
+    interrupt, or on an error). Shards left by a killed run are merged first on --resume.
+    """
+    jobs: list[list[ShardJob]] = [[] for _ in range(cfg.workers)]
+    for task in tasks:
+        root, shard_folder = cfg.task_root(task), _shard_folder(cfg, task)
+        _merge_leftover_shards(task, root, shard_folder, targets[task.name])
+        stored, used = stored_rollouts(root)
+        remaining = targets[task.name] - stored
+        for worker in range(cfg.workers):
+            share = shard_target(max(remaining, 0), worker, cfg.workers)
+            if share:
+                shard_root = shard_folder / f"worker-{worker}"
+                jobs[worker].append(ShardJob(task, str(shard_root), share, tuple(sorted(used))))
+    if not any(jobs):
         return
     context = multiprocessing.get_context("spawn")  # EGL contexts and MuJoCo do not survive fork
     queue = context.Queue()
     processes = []
-    shard_folder.mkdir(parents=True, exist_ok=True)
-    for worker in range(cfg.workers):
-        worker_target = shard_target(remaining, worker, cfg.workers)
-        if worker_target == 0:
+    for worker, worker_jobs in enumerate(jobs):
+        if not worker_jobs:
             continue
-        shard_root = shard_folder / f"worker-{worker}"
-        if shard_root.exists():
-            shutil.rmtree(shard_root)
-        process = context.Process(
-            target=_worker_main,
-            args=(str(shard_root), task, cfg, worker_target, sorted(used), worker, stop.event, queue),
-            daemon=False,
-        )
+        process = context.Process(target=_worker_main, args=(worker_jobs, cfg, worker, stop.event, queue))
         process.start()
         processes.append(process)
-    while any(process.is_alive() for process in processes):
+    try:
+        while any(process.is_alive() for process in processes):
+            _drain(queue, progress)
+            time.sleep(0.1)
+    finally:
+        for process in processes:
+            process.join()
         _drain(queue, progress)
-        time.sleep(0.1)
-    _drain(queue, progress)
+        for task in tasks:
+            root = cfg.task_root(task)
+            _merge_leftover_shards(task, root, _shard_folder(cfg, task), targets[task.name])
+            if root.exists():  # record the run that last extended the dataset
+                meta = DatasetMeta.read(root)
+                meta.config = dataclasses.asdict(cfg)
+                meta.write(root)
     failed = [process.exitcode for process in processes if process.exitcode != 0]
-    _merge_leftover_shards(task, root, shard_folder, target)
-    if root.exists():  # record the run that last extended the dataset
-        meta = DatasetMeta.read(root)
-        meta.config = dataclasses.asdict(cfg)
-        meta.write(root)
     if failed:
         raise RuntimeError(
-            f"{len(failed)} collection worker(s) for {task.name} failed (exit codes {failed}); completed rollouts were kept in {root}"
+            f"{len(failed)} collection worker(s) failed (exit codes {failed}); their completed rollouts were kept in {cfg.output}"
         )
 
 
@@ -396,18 +423,17 @@ def collect(cfg: CollectConfig, progress_factory=None) -> list[TaskResult]:
             smoothing=0.1,
         )
         try:
-            for task in tasks:
+            if cfg.workers > 1:
+                progress.set_postfix_str(f"{len(tasks)} task(s), {cfg.workers} workers")
+                _collect_parallel(tasks, cfg, targets, stop, progress)
+            for task in tasks if cfg.workers == 1 else []:
                 if stop:
                     break
                 root = cfg.task_root(task)
                 progress.set_postfix_str(task.name)
-                target = targets[task.name]
-                if cfg.workers > 1:
-                    _collect_task_parallel(task, cfg, root, target, stop, progress)
-                else:
-                    _, used = stored_rollouts(root)
-                    episodes = episode_schedule(used, (shard_index, shard_count), 0, 1)
-                    fill_dataset(root, task, cfg, target, episodes, stop, progress.update)
+                _, used = stored_rollouts(root)
+                episodes = episode_schedule(used, (shard_index, shard_count), 0, 1)
+                fill_dataset(root, task, cfg, targets[task.name], episodes, stop, progress.update)
         finally:
             progress.close()
             for task in tasks:
