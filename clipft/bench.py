@@ -70,14 +70,23 @@ def measure_render_and_physics(task_name: str, image_size: int, frames: int = 30
     return {"render_only_frames_per_s": render_rate, "physics_only_steps_per_s": physics_rate}
 
 
-def measure_collect(task_name: str, image_size: int, samples: int, workers: int, folder: Path) -> dict:
+def measure_collect(
+    task_name: str, image_size: int, samples: int, workers: int, folder: Path, episode_steps: int = 400
+) -> dict:
     """End-to-end collection into a fresh dataset: wall and steady-state samples/s."""
     from clipft.collect.collector import collect
     from clipft.collect.config import CollectConfig
 
-    output = folder / f"collect-w{workers}"
+    output = folder / f"collect-w{workers}-s{episode_steps}"
     probe = RateProbe()
-    cfg = CollectConfig(task=task_name, samples=samples, output=str(output), image_size=image_size, workers=workers)
+    cfg = CollectConfig(
+        task=task_name,
+        samples=samples,
+        output=str(output),
+        image_size=image_size,
+        workers=workers,
+        episode_steps=episode_steps,
+    )
     start = time.perf_counter()
     results = collect(cfg, progress_factory=probe)
     wall = time.perf_counter() - start
@@ -103,7 +112,7 @@ def _in_one_core(function, *args) -> dict:
 def bench_collect_main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="clipft bench collect", description=__doc__)
     parser.add_argument("--task", default="drawer-open", help="task to collect (default drawer-open)")
-    parser.add_argument("--samples", type=int, default=600, help="samples per end-to-end measurement")
+    parser.add_argument("--samples", type=int, default=1500, help="samples per end-to-end measurement")
     parser.add_argument("--image-size", type=int, default=224)
     parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
@@ -113,6 +122,9 @@ def bench_collect_main(argv: list[str]) -> int:
         figures["one_core"] = {
             **_in_one_core(measure_render_and_physics, args.task, args.image_size),
             **_in_one_core(measure_collect, args.task, args.image_size, args.samples, 1, Path(folder)),
+            "long_rollouts": _in_one_core(
+                measure_collect, args.task, args.image_size, args.samples, 1, Path(folder), 1000
+            ),
         }
         figures["machine"] = {
             **measure_render_and_physics(args.task, args.image_size),
@@ -122,12 +134,15 @@ def bench_collect_main(argv: list[str]) -> int:
     one, machine = figures["one_core"], figures["machine"]
     ratios = {
         "one_core_end_to_end_over_render_only": one["steady_samples_per_s"] / one["render_only_frames_per_s"],
+        "one_core_long_rollouts_over_render_only": one["long_rollouts"]["steady_samples_per_s"]
+        / one["render_only_frames_per_s"],
         "one_worker_end_to_end_over_render_only": machine["workers_1"]["steady_samples_per_s"]
         / machine["render_only_frames_per_s"],
         "workers_2_over_workers_1": machine["workers_2"]["steady_samples_per_s"]
         / machine["workers_1"]["steady_samples_per_s"],
         "workers_2_over_workers_1_wall": machine["workers_2"]["wall_samples_per_s"]
         / machine["workers_1"]["wall_samples_per_s"],
+        "workers_2_over_one_core": machine["workers_2"]["steady_samples_per_s"] / one["steady_samples_per_s"],
     }
     figures["ratios"] = ratios
     figures["settings"] = {
@@ -145,6 +160,10 @@ def bench_collect_main(argv: list[str]) -> int:
     print(f"  physics only         {one['physics_only_steps_per_s']:8.1f} env steps/s")
     print(
         f"  collect end to end   {one['steady_samples_per_s']:8.1f} samples/s steady ({one['wall_samples_per_s']:.1f} incl. start-up)"
+    )
+    long = one["long_rollouts"]
+    print(
+        f"  ... --episode-steps 1000 {long['steady_samples_per_s']:4.1f} samples/s steady ({long['wall_samples_per_s']:.1f} incl. start-up)"
     )
     print("whole machine:")
     print(f"  render only          {machine['render_only_frames_per_s']:8.1f} frames/s")

@@ -33,11 +33,11 @@ def test_threshold_keeps_exactly_the_steps_whose_y_changed_enough():
 
 
 def test_threshold_is_strict_and_symmetric():
-    # moves of exactly delta are dropped; towards and away moves are both kept
-    positions = [0.5, 0.49, 0.48, 0.50, 0.52]
-    frames = collect_frames(positions, threshold=0.01 + 1e-9)
+    # moves of exactly delta are dropped (binary fractions: no rounding); both directions are kept
+    positions = [0.5, 0.4375, 0.375, 0.5, 0.625]
+    frames = collect_frames(positions, threshold=0.0625)
     assert [int(frame["rollout_step"][0]) for frame in frames] == [3, 4]
-    frames = collect_frames(positions, threshold=0.005)
+    frames = collect_frames(positions, threshold=0.03)
     directions = np.sign([frame["y"][0] - frame["y_previous"][0] for frame in frames])
     assert set(directions) == {1.0, -1.0}
 
@@ -99,3 +99,25 @@ def test_shard_targets_add_up(total, count):
     parts = [shard_target(total, index, count) for index in range(count)]
     assert sum(parts) == total
     assert max(parts) - min(parts) <= 1
+
+
+def test_image_statistics_use_evenly_spaced_frames_and_are_restored(monkeypatch):
+    import lerobot.datasets.lerobot_dataset as lerobot_dataset
+
+    from clipft.collect.dataset import sampled_image_statistics
+
+    seen = {}
+
+    def recorder(episode_data, features):
+        seen.update(episode_data)
+        return {}
+
+    monkeypatch.setattr(lerobot_dataset, "compute_episode_stats", recorder)
+    features = {"observation.image": {"dtype": "image"}, "y": {"dtype": "float32"}}
+    paths = [f"frame-{index}.png" for index in range(100)]
+    values = np.arange(100.0)
+    with sampled_image_statistics(5):
+        lerobot_dataset.compute_episode_stats({"observation.image": paths, "y": values}, features)
+    assert seen["observation.image"] == ["frame-0.png", "frame-25.png", "frame-50.png", "frame-74.png", "frame-99.png"]
+    assert seen["y"] is values
+    assert lerobot_dataset.compute_episode_stats is recorder

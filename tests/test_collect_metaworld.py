@@ -109,6 +109,21 @@ def test_every_sample_obeys_the_threshold_and_both_directions_exist(six_task_dat
         )
 
 
+def test_coverage_counts_match_the_data_and_the_card(six_task_datasets):
+    from clipft.collect.dataset import coverage
+
+    cfg, results = six_task_datasets
+    for result in results:
+        spread = coverage(result.root)
+        columns = load_samples(result.root, ["y", "y_previous"])
+        towards = int(((columns["y"] - columns["y_previous"]) > 0).sum())
+        assert (spread.samples, spread.towards) == (cfg.samples, towards)
+        assert sum(spread.towards_per_bin) == towards and sum(spread.away_per_bin) == cfg.samples - towards
+        assert spread.bins_with_both_directions >= 1
+        card = (result.root / "README.md").read_text()
+        assert f"| {spread.bin_edges[0]:.3f} .. {spread.bin_edges[1]:.3f} | {spread.towards_per_bin[0]} |" in card
+
+
 def test_stored_images_are_what_the_renderer_shows(six_task_datasets, tmp_path):
     """Replaying a rollout from its seed re-renders exactly the stored images (one render path)."""
     from clipft.sim.metaworld_scene import MetaWorldScene

@@ -35,11 +35,10 @@ from clipft.collect.dataset import (
     merge_datasets,
     open_dataset,
     repo_id_for,
+    sampled_image_statistics,
     write_card,
 )
 from clipft.tasks import TaskSpec
-
-logger = logging.getLogger(__name__)
 
 SHARDS_FOLDER = ".shards"
 """Per-worker partial datasets live in OUTPUT/.shards/<task>/ until they are merged."""
@@ -107,13 +106,14 @@ def rollout(scene, policy, task: TaskSpec, cfg: CollectConfig, episode: int, sto
 
     observation = scene.reset(Variation.for_episode(cfg.seed, episode))
     policy.reset(observation)
-    y_previous = observation.y
+    # y is stored as float32; deciding on the stored values keeps the rule exact in the data
+    y_previous = float(np.float32(observation.y))
     for step in range(1, cfg.episode_steps + 1):
         if stop:
             return
         action = policy.act(observation)
         observation, info = scene.step(action)
-        y = observation.y
+        y = float(np.float32(observation.y))
         if abs(y - y_previous) > cfg.threshold:
             distance = scene.success_distance(observation)
             yield {
@@ -231,31 +231,32 @@ def fill_dataset(
     meta.config = dataclasses.asdict(cfg)
     meta.samples_target = target
     meta.write(root)
-    writer = EpisodeWriter(dataset, on_samples)
-    planned = stored
-    try:
-        while planned < target and not stop:
-            episode = next(episodes)
-            frames = []
-            for frame in rollout(scene, behaviour_policy(task, cfg, episode), task, cfg, episode, stop):
-                frames.append(frame)
-                if planned + len(frames) >= target:
-                    break  # truncate the last rollout so the dataset holds exactly M samples
-            if stop:
-                break
-            if frames:
-                writer.submit(frames)
-                planned += len(frames)
-    finally:
+    with sampled_image_statistics(cfg.image_stats_frames):
+        writer = EpisodeWriter(dataset, on_samples)
+        planned = stored
         try:
-            writer.close()
+            while planned < target and not stop:
+                episode = next(episodes)
+                frames = []
+                for frame in rollout(scene, behaviour_policy(task, cfg, episode), task, cfg, episode, stop):
+                    frames.append(frame)
+                    if planned + len(frames) >= target:
+                        break  # truncate the last rollout so the dataset holds exactly M samples
+                if stop:
+                    break
+                if frames:
+                    writer.submit(frames)
+                    planned += len(frames)
         finally:
-            dataset.image_writer.stop()
-            dataset.image_writer = None
-            dataset.finalize()
-            scene.close()
-            if created and stored_rollouts(root)[0] == 0:
-                shutil.rmtree(root)  # stopped before the first rollout ended: nothing to keep
+            try:
+                writer.close()
+            finally:
+                dataset.image_writer.stop()
+                dataset.image_writer = None
+                dataset.finalize()
+                scene.close()
+                if created and stored_rollouts(root)[0] == 0:
+                    shutil.rmtree(root)  # stopped before the first rollout ended: nothing to keep
     return stored_rollouts(root)[0]
 
 

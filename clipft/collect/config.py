@@ -73,6 +73,8 @@ class CollectConfig:
     """Base seed: rollout e uses variation (e mod 50) of MT1(seed + floor(e / 50)). Evaluation starts at seed 0, so the default keeps collection variations disjoint from it."""
     episode_steps: int = 400
     """Control steps per behaviour rollout (each rollout is one LeRobot episode)."""
+    image_stats_frames: int = 10
+    """Frames per episode from which LeRobot's per-channel image statistics are computed (LeRobot samples up to 100, about 40 percent of collection time on a CPU)."""
     workers: int = 1
     """Processes collecting in parallel; their shards are merged into one dataset per task."""
     shard: str = "0/1"
@@ -123,6 +125,8 @@ class CollectConfig:
             )
         if self.episode_steps < 1:
             raise ConfigError(f"--episode-steps must be >= 1, got {self.episode_steps}")
+        if self.image_stats_frames < 1:
+            raise ConfigError(f"--image-stats-frames must be >= 1, got {self.image_stats_frames}")
         if self.workers < 1:
             raise ConfigError(f"--workers must be >= 1, got {self.workers}")
         self.shard_index_and_count()

@@ -11,7 +11,9 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -94,6 +96,35 @@ class PngWriter:
     def stop(self) -> None:
         self.wait_until_done()
         self._pool.shutdown()
+
+
+@contextmanager
+def sampled_image_statistics(frames_per_episode: int) -> Iterator[None]:
+    """Compute LeRobot's per-episode image statistics from ``frames_per_episode`` evenly spaced frames.
+
+    LeRobot decodes up to 100 frames of every episode for per-channel image statistics (mean,
+    std, quantiles); on a 2-core CPU that was ~40% of collection time (one core: 33 -> 52
+    samples/s with 10 frames). The statistics stay LeRobot's own computation, only on fewer
+    frames, as LeRobot itself already subsamples long episodes. Non-image features are untouched.
+    """
+    import lerobot.datasets.lerobot_dataset as lerobot_dataset
+
+    original = lerobot_dataset.compute_episode_stats
+
+    def compute_episode_stats(episode_data: dict, features: dict, *args, **kwargs):
+        thinned = dict(episode_data)
+        for key, feature in features.items():
+            paths = thinned.get(key)
+            if feature["dtype"] in ("image", "video") and isinstance(paths, list) and len(paths) > frames_per_episode:
+                indices = np.linspace(0, len(paths) - 1, frames_per_episode).round().astype(int)
+                thinned[key] = [paths[index] for index in indices]
+        return original(thinned, features, *args, **kwargs)
+
+    lerobot_dataset.compute_episode_stats = compute_episode_stats
+    try:
+        yield
+    finally:
+        lerobot_dataset.compute_episode_stats = original
 
 
 @dataclass
@@ -192,6 +223,49 @@ def load_samples(root: Path, columns: list[str]) -> dict[str, np.ndarray]:
     return result
 
 
+@dataclass(frozen=True)
+class Coverage:
+    """How the samples of a dataset cover the handle's range, in each direction."""
+
+    samples: int
+    towards: int
+    """Samples whose y increased (the handle moved towards its goal)."""
+    y_min: float
+    y_max: float
+    bin_edges: list[float]
+    towards_per_bin: list[int]
+    away_per_bin: list[int]
+
+    @property
+    def away(self) -> int:
+        return self.samples - self.towards
+
+    @property
+    def bins_with_both_directions(self) -> int:
+        return sum(1 for t, a in zip(self.towards_per_bin, self.away_per_bin, strict=True) if t and a)
+
+
+def coverage(root: Path, bins: int = 10) -> Coverage:
+    """Direction counts over ``bins`` equal-width bins of y (the card's table and ``clipft info``)."""
+    samples = load_samples(root, ["y", "y_previous"])
+    y = samples["y"].reshape(-1)
+    towards = (y - samples["y_previous"].reshape(-1)) > 0
+    if not len(y):
+        return Coverage(0, 0, float("nan"), float("nan"), [], [], [])
+    edges = np.linspace(y.min(), max(y.max(), y.min() + 1e-6), bins + 1)
+    towards_counts, _ = np.histogram(y[towards], bins=edges)
+    away_counts, _ = np.histogram(y[~towards], bins=edges)
+    return Coverage(
+        samples=len(y),
+        towards=int(towards.sum()),
+        y_min=float(y.min()),
+        y_max=float(y.max()),
+        bin_edges=[float(edge) for edge in edges],
+        towards_per_bin=[int(count) for count in towards_counts],
+        away_per_bin=[int(count) for count in away_counts],
+    )
+
+
 def write_card(root: Path, meta: DatasetMeta, total_frames: int, total_episodes: int) -> Path:
     """Write the dataset card README.md and the y-coverage histogram beside the data."""
     import matplotlib
@@ -216,6 +290,13 @@ def write_card(root: Path, meta: DatasetMeta, total_frames: int, total_episodes:
     plt.close(figure)
 
     feature_rows = "\n".join(f"| `{key}` | {doc} |" for key, doc in FEATURE_DOCS.items())
+    spread = coverage(root)
+    coverage_rows = "\n".join(
+        f"| {low:.3f} .. {high:.3f} | {towards_count} | {away_count} |"
+        for low, high, towards_count, away_count in zip(
+            spread.bin_edges[:-1], spread.bin_edges[1:], spread.towards_per_bin, spread.away_per_bin, strict=True
+        )
+    )
     towards_count = int(towards.sum())
     card = f"""---
 license: apache-2.0
@@ -253,6 +334,12 @@ with y = -||target - handle||.
 
 ![distribution of y](y_histogram.png)
 
+Samples per distance bin and direction (pairs of both orderings exist wherever both counts are non-zero):
+
+| y bin (m) | towards the goal | away from the goal |
+|---|---|---|
+{coverage_rows}
+
 ## Load it
 
 ```python
@@ -285,6 +372,7 @@ def summarise(root: Path) -> str:
     samples = load_samples(root, ["y", "y_previous", "success"])
     y = samples["y"].reshape(-1)
     towards = int(((samples["y"] - samples["y_previous"]).reshape(-1) > 0).sum())
+    spread = coverage(root)
     first = dataset[0]
     lines = [
         f"{root}: LeRobot {dataset.meta.info['codebase_version']} dataset '{dataset.repo_id}'",
@@ -292,6 +380,8 @@ def summarise(root: Path) -> str:
         f"  {dataset.num_frames} samples in {dataset.num_episodes} episodes (target M = {meta.samples_target}); delta_y = {meta.delta_y} m",
         f"  y from {y.min():.3f} to {y.max():.3f} m; {towards} samples moved towards the goal, {len(y) - towards} away; "
         f"{int(samples['success'].sum())} at success",
+        f"  both directions present in {spread.bins_with_both_directions}/{len(spread.towards_per_bin)} equal-width bins of y; "
+        f"towards per bin {spread.towards_per_bin}, away per bin {spread.away_per_bin}",
         f"  camera {meta.camera}, {meta.image_size}x{meta.image_size}; seed {meta.seed}; clipft {meta.clipft_version}",
         "  features: "
         + ", ".join(f"{key} {tuple(value.shape)}" for key, value in first.items() if hasattr(value, "shape")),
