@@ -20,6 +20,11 @@ commands:
   collect   roll out MetaWorld tasks into thresholded (image, -distance) LeRobot datasets
             e.g. clipft collect --task window-open --samples 4000
                  clipft collect datasets/metaworld-6task.yaml --workers 2
+  train     contrastive fine-tune of an open_clip model on feature-difference/text pairs
+            e.g. clipft train recipes/tiny-multitask.yaml
+                 clipft train outputs/runs/tiny/config.yaml --resume
+  publish   upload a run's exported model (open_clip Hub folder and model card)
+            e.g. clipft publish outputs/runs/tiny --repo-id ORG/clipft-tiny --dry-run
   merge     merge datasets of one task (from --shard runs or interrupted workers) into one
             e.g. clipft merge part0/window-open part1/window-open --output all/window-open
   push      publish a collected dataset to the Hugging Face Hub
@@ -94,6 +99,45 @@ def _collect(argv: list[str]) -> int:
     return 0 if complete else 130
 
 
+def _train(argv: list[str]) -> int:
+    from clipft.train.config import TrainConfig
+
+    cfg = _parse_config(TrainConfig, argv)
+    from clipft.train.trainer import train
+
+    result = train(cfg)
+    accuracy = ", ".join(f"{name} {value:.3f}" for name, value in result.accuracy.items())
+    if result.complete:
+        print(f"trained {result.step} steps in {result.run}; held-out text accuracy: {accuracy or 'not measured'}")
+        print(f"  open_clip: create_model_and_transforms('local-dir:{result.export}')")
+        return 0
+    print(
+        f"stopped at step {result.step}; checkpoint saved. Continue: clipft train {result.run / 'config.yaml'} --resume"
+    )
+    return 130
+
+
+def _publish(argv: list[str]) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="clipft publish", description="Upload a run's exported model with huggingface_hub."
+    )
+    parser.add_argument("run", type=Path, help="a finished run folder (or its export/ folder)")
+    parser.add_argument("--repo-id", required=True, help="Hub model id, e.g. ORG/clipft-tiny")
+    parser.add_argument("--dry-run", action="store_true", help="list what would be uploaded, upload nothing")
+    parser.add_argument("--private", action="store_true", help="create the repo private")
+    args = parser.parse_args(argv)
+    from clipft.train.export import publish
+
+    files = publish(args.run, args.repo_id, dry_run=args.dry_run, private=args.private)
+    verb = "would upload" if args.dry_run else "uploaded"
+    print(f"{verb} {len(files)} files to https://huggingface.co/{args.repo_id}:")
+    for name in files:
+        print(f"  {name}")
+    return 0
+
+
 def _merge(argv: list[str]) -> int:
     import argparse
 
@@ -165,6 +209,8 @@ def _bench(argv: list[str]) -> int:
 
 COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "collect": _collect,
+    "train": _train,
+    "publish": _publish,
     "merge": _merge,
     "push": _push,
     "info": _info,
@@ -200,10 +246,13 @@ def main(argv: list[str] | None = None) -> int:
 
 def _user_errors() -> tuple[type[BaseException], ...]:
     errors: list[type[BaseException]] = [FileNotFoundError]
-    if "clipft.collect.dataset" in sys.modules:
-        errors.append(sys.modules["clipft.collect.dataset"].MergeError)
-    if "clipft.sim.metaworld_scene" in sys.modules:
-        errors.append(sys.modules["clipft.sim.metaworld_scene"].RenderBackendError)
+    for module, name in (
+        ("clipft.collect.dataset", "MergeError"),
+        ("clipft.sim.metaworld_scene", "RenderBackendError"),
+        ("clipft.models", "ModelError"),
+    ):
+        if module in sys.modules:
+            errors.append(getattr(sys.modules[module], name))
     return tuple(errors)
 
 

@@ -38,41 +38,11 @@ from clipft.collect.dataset import (
     sampled_image_statistics,
     write_card,
 )
+from clipft.interrupt import StopRequest
 from clipft.tasks import TaskSpec
 
 SHARDS_FOLDER = ".shards"
 """Per-worker partial datasets live in OUTPUT/.shards/<task>/ until they are merged."""
-
-
-class StopRequest:
-    """Turns the first SIGINT/SIGTERM into a flag checked between steps; a second SIGINT aborts.
-
-    Collection stops at the next step, discards the rollout in progress, and finalizes.
-    ``event`` may be a multiprocessing Event shared with worker processes.
-    """
-
-    def __init__(self, event=None):
-        self.event = event if event is not None else threading.Event()
-        self._previous: dict[int, object] = {}
-
-    def __bool__(self) -> bool:
-        return self.event.is_set()
-
-    def _handle(self, signum, frame) -> None:
-        if self.event.is_set() and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.event.set()
-
-    def __enter__(self) -> StopRequest:
-        if threading.current_thread() is threading.main_thread():
-            for signum in (signal.SIGINT, signal.SIGTERM):
-                self._previous[signum] = signal.signal(signum, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)
-        self._previous.clear()
 
 
 @dataclass

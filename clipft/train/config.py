@@ -1,0 +1,107 @@
+"""Typed configuration of ``clipft train`` (draccus: recipe keys and flags are these fields)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from clipft.collect.config import ConfigError
+from clipft.models import ModelConfig
+
+
+@dataclass
+class DataConfig:
+    """Where the frames come from and how pairs are drawn from them (paper Algorithm 1, second half)."""
+
+    datasets: list[str] = field(default_factory=list)
+    """clipft datasets: local folders (OUTPUT/<task>) or Hub dataset ids; each carries its task's T1/T2."""
+    tasks: list[str] = field(default_factory=list)
+    """Train on these tasks only (short names); empty: every task found in the datasets."""
+    validation_fraction: float = 0.1
+    """Fraction of each task's episodes held out for validation (split by episode, never by frame)."""
+    pair_margin: float = 0.0
+    """Exclude pairs with |y2 - y1| below this (m); the paper uses none (0)."""
+    in_batch_negatives: bool = False
+    """Also contrast each feature difference with the texts of every task in the batch (not the paper's loss)."""
+    validation_pairs: int = 2000
+    """Random validation image pairs per task for the text accuracy A (paper: 2,000)."""
+
+    def validate(self) -> None:
+        if not self.datasets:
+            raise ConfigError("data.datasets is empty: give one or more clipft datasets (folders or Hub ids)")
+        if not 0 <= self.validation_fraction < 1:
+            raise ConfigError(f"data.validation_fraction must be in [0, 1), got {self.validation_fraction}")
+        if self.pair_margin < 0:
+            raise ConfigError(f"data.pair_margin must be >= 0, got {self.pair_margin}")
+        if self.validation_pairs < 1:
+            raise ConfigError(f"data.validation_pairs must be >= 1, got {self.validation_pairs}")
+
+
+@dataclass
+class TrainConfig:
+    """Contrastive fine-tune of an open_clip model on feature-difference/text pairs.
+
+    Example: clipft train recipes/tiny-multitask.yaml --steps=2000
+    """
+
+    output: str = "outputs/runs/run"
+    """Run folder: config.yaml, metrics, checkpoints/ and export/."""
+    model: ModelConfig = field(default_factory=ModelConfig)
+    """The open_clip model and its initialisation."""
+    data: DataConfig = field(default_factory=DataConfig)
+    """Datasets, split and pair sampling."""
+    steps: int = 1000
+    """Optimizer steps."""
+    pairs_per_step: int = 64
+    """Image pairs per optimizer step (across all processes and accumulation micro-steps)."""
+    gradient_accumulation: int = 1
+    """Micro-steps per optimizer step (pairs_per_step must divide by it times the process count)."""
+    learning_rate: float = 5e-4
+    """Peak AdamW learning rate."""
+    weight_decay: float = 0.1
+    """AdamW weight decay (not applied to biases, norms, embeddings and the logit scale)."""
+    warmup_steps: int = 50
+    """Linear warm-up steps before the cosine decay."""
+    seed: int = 0
+    """Seed of the initialisation, the split and the pair sampler."""
+    mixed_precision: Literal["no", "bf16", "fp16"] = "no"
+    """accelerate mixed precision."""
+    cpu: bool = False
+    """Train on the CPU even where an accelerator is available."""
+    threads: int = 0
+    """torch intra-op threads on the CPU (0: torch's default)."""
+    eval_every: int = 200
+    """Steps between held-out text-accuracy evaluations (also at the end)."""
+    checkpoint_every: int = 500
+    """Steps between checkpoints (also at the end and on Ctrl-C)."""
+    keep_checkpoints: int = 2
+    """Most recent checkpoints kept."""
+    resume: bool = False
+    """Continue the run in ``output`` from its latest checkpoint (model, optimizer, scheduler, RNG, sampler)."""
+    log_every: int = 10
+    """Steps between metric rows."""
+    tensorboard: bool = False
+    """Also log to tensorboard (needs the tensorboard package)."""
+
+    def validate(self) -> None:
+        self.model.validate()
+        self.data.validate()
+        for name in (
+            "steps",
+            "pairs_per_step",
+            "gradient_accumulation",
+            "eval_every",
+            "checkpoint_every",
+            "keep_checkpoints",
+            "log_every",
+        ):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.pairs_per_step % self.gradient_accumulation:
+            raise ConfigError(
+                f"pairs_per_step ({self.pairs_per_step}) must be divisible by gradient_accumulation ({self.gradient_accumulation})"
+            )
+        if self.learning_rate <= 0:
+            raise ConfigError(f"learning_rate must be > 0, got {self.learning_rate}")
+        if self.warmup_steps < 0:
+            raise ConfigError(f"warmup_steps must be >= 0, got {self.warmup_steps}")

@@ -1,0 +1,171 @@
+"""Frames of clipft datasets as in-memory tensors, the episode split, and the pair sampler.
+
+Images are decoded once and resized to the model's input size with PIL's bicubic filter,
+exactly as open_clip's validation transform does (resize, centre crop of a square image,
+to tensor), and kept as uint8; normalisation happens per batch. So a model sees the same pixels
+in training, in ``clipft eval`` and in plain open_clip.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from clipft.collect.config import ConfigError
+from clipft.collect.dataset import CLIPFT_META, IMAGE_KEY, DatasetMeta
+
+
+@dataclass
+class TaskFrames:
+    """All frames of one task (possibly from several datasets) and its texts."""
+
+    name: str
+    t1: str
+    t2: str
+    images: torch.Tensor
+    """uint8 (N, 3, S, S) at the model's input size."""
+    y: torch.Tensor
+    """float64 (N,): y = -distance of the handle to its goal."""
+    episodes: torch.Tensor
+    """int64 (N,): episode key, unique across the task's datasets."""
+
+    def subset(self, mask: torch.Tensor) -> TaskFrames:
+        return TaskFrames(self.name, self.t1, self.t2, self.images[mask], self.y[mask], self.episodes[mask])
+
+    def __len__(self) -> int:
+        return len(self.y)
+
+
+def resolve_dataset_root(source: str) -> Path:
+    """A local dataset folder, or a Hub dataset id downloaded with lerobot (meta/clipft.json included)."""
+    path = Path(source)
+    if path.exists():
+        if not (path / "meta" / "info.json").is_file():
+            raise ConfigError(f"dataset {source}: not a LeRobot dataset (meta/info.json missing)")
+        return path
+    if source.count("/") != 1 or source.startswith((".", "/")):
+        raise ConfigError(f"dataset {source!r} does not exist (give a clipft dataset folder or a Hub id ORG/NAME)")
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    try:
+        dataset = LeRobotDataset(source)
+    except Exception as error:  # network, missing repo, ...
+        raise ConfigError(
+            f"dataset {source!r}: not a local folder, and loading it from the Hub failed: {error}"
+        ) from error
+    return Path(dataset.root)
+
+
+def _decode(png: bytes, size: int) -> np.ndarray:
+    from PIL import Image
+
+    image = Image.open(io.BytesIO(png)).convert("RGB")
+    if image.size != (size, size):
+        image = image.resize((size, size), Image.Resampling.BICUBIC)
+    return np.asarray(image).transpose(2, 0, 1)
+
+
+def load_task_frames(sources: list[str], image_size: int, only_tasks: list[str] | None = None) -> list[TaskFrames]:
+    """Load every frame of the given datasets, grouped by task, resized to ``image_size``."""
+    import pyarrow.parquet as parquet
+
+    grouped: dict[str, dict] = {}
+    for dataset_number, source in enumerate(sources):
+        root = resolve_dataset_root(source)
+        if not (root / CLIPFT_META).is_file():
+            raise ConfigError(
+                f"dataset {source}: no task texts ({CLIPFT_META} is missing); collect it with `clipft collect`"
+            )
+        meta = DatasetMeta.read(root)
+        if not meta.t1 or not meta.t2:
+            raise ConfigError(f"dataset {source}: its metadata has no T1/T2 texts")
+        if only_tasks and meta.task not in only_tasks:
+            continue
+        entry = grouped.setdefault(meta.task, {"t1": meta.t1, "t2": meta.t2, "images": [], "y": [], "episodes": []})
+        if (entry["t1"], entry["t2"]) != (meta.t1, meta.t2):
+            raise ConfigError(
+                f"dataset {source}: task {meta.task} has texts {meta.t1!r}/{meta.t2!r}, another dataset has {entry['t1']!r}/{entry['t2']!r}"
+            )
+        for file in sorted((root / "data").glob("chunk-*/file-*.parquet")):
+            table = parquet.read_table(file, columns=[IMAGE_KEY, "y", "episode_index"])
+            entry["images"] += [_decode(cell["bytes"], image_size) for cell in table.column(IMAGE_KEY).to_pylist()]
+            entry["y"] += [float(np.asarray(value).reshape(-1)[0]) for value in table.column("y").to_pylist()]
+            entry["episodes"] += [
+                dataset_number * 1_000_000 + int(value) for value in table.column("episode_index").to_pylist()
+            ]
+    if only_tasks:
+        missing = sorted(set(only_tasks) - set(grouped))
+        if missing:
+            raise ConfigError(
+                f"data.tasks names {', '.join(missing)}, but no given dataset holds it (found: {', '.join(grouped) or 'none'})"
+            )
+    tasks = []
+    for name, entry in grouped.items():
+        if len(entry["y"]) < 2:
+            raise ConfigError(
+                f"task {name}: {len(entry['y'])} frame(s) in the datasets; at least two are needed to form a pair"
+            )
+        tasks.append(
+            TaskFrames(
+                name=name,
+                t1=entry["t1"],
+                t2=entry["t2"],
+                images=torch.from_numpy(np.stack(entry["images"])),
+                y=torch.tensor(entry["y"], dtype=torch.float64),
+                episodes=torch.tensor(entry["episodes"], dtype=torch.int64),
+            )
+        )
+    if not tasks:
+        raise ConfigError(f"no frames found in {', '.join(sources)}")
+    return tasks
+
+
+def split_by_episode(
+    task: TaskFrames, validation_fraction: float, generator: torch.Generator
+) -> tuple[TaskFrames, TaskFrames | None]:
+    """Hold out whole episodes (neighbouring frames of one episode are near-duplicates)."""
+    episodes = torch.unique(task.episodes)
+    if validation_fraction == 0:
+        return task, None
+    if len(episodes) < 2:
+        raise ConfigError(
+            f"task {task.name}: one episode only, so no episode can be held out; collect more samples or set data.validation_fraction=0"
+        )
+    order = episodes[torch.randperm(len(episodes), generator=generator)]
+    held_out = order[: max(1, round(validation_fraction * len(episodes)))]
+    mask = torch.isin(task.episodes, held_out)
+    return task.subset(~mask), task.subset(mask)
+
+
+def sample_pairs(
+    tasks: list[TaskFrames], count: int, generator: torch.Generator, margin: float = 0.0
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Draw ``count`` pairs: (task index, first frame index, second frame index) tensors.
+
+    Tasks are drawn uniformly (the paper loops over tasks), then two distinct frames of that
+    task; pairs with |y2 - y1| < margin are redrawn.
+    """
+    task_index = torch.randint(len(tasks), (count,), generator=generator)
+    first = torch.empty(count, dtype=torch.int64)
+    second = torch.empty(count, dtype=torch.int64)
+    for number, task in enumerate(tasks):
+        rows = (task_index == number).nonzero().flatten()
+        pending = rows
+        for _attempt in range(100):
+            if len(pending) == 0:
+                break
+            size = len(task)
+            a = torch.randint(size, (len(pending),), generator=generator)
+            b = (a + 1 + torch.randint(size - 1, (len(pending),), generator=generator)) % size  # b != a
+            first[pending], second[pending] = a, b
+            keep = (task.y[b] - task.y[a]).abs() >= margin if margin > 0 else torch.ones(len(pending), dtype=torch.bool)
+            pending = pending[~keep]
+        if len(pending):
+            raise ConfigError(
+                f"task {task.name}: could not draw pairs with |y2 - y1| >= data.pair_margin={margin}; lower it"
+            )
+    return task_index, first, second

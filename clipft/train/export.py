@@ -1,0 +1,117 @@
+"""Export a trained model as an open_clip Hub folder, with its model card, and publish it.
+
+``RUN/export`` holds ``open_clip_config.json`` and ``open_clip_model.safetensors`` (what plain
+open_clip loads with ``create_model_and_transforms('local-dir:RUN/export')``, and with
+``hf-hub:ORG/NAME`` once uploaded), plus ``clipft.json`` (tasks, prompts, accuracy), the
+resolved ``config.yaml``, the training metrics and a ``README.md`` model card rendered from
+``model_cards/TEMPLATE.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+from pathlib import Path
+from string import Template
+
+from clipft import __version__
+
+TEMPLATE_CANDIDATES = (
+    Path(__file__).resolve().parents[2] / "model_cards" / "TEMPLATE.md",
+    Path(__file__).resolve().parent / "model_card_template.md",
+)
+
+
+def _template() -> Template:
+    for candidate in TEMPLATE_CANDIDATES:
+        if candidate.is_file():
+            return Template(candidate.read_text())
+    raise FileNotFoundError(f"model card template not found (looked in {', '.join(map(str, TEMPLATE_CANDIDATES))})")
+
+
+def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[str, float]) -> Path:
+    """Write ``run/export`` (atomically: a temporary folder renamed into place)."""
+    import safetensors.torch
+    from open_clip.push_to_hf_hub import save_config_for_hf
+
+    from clipft.models import describe_source
+    from clipft.train.trainer import METRICS, metrics_to_csv
+
+    export = run / "export"
+    staging = run / "export.tmp"
+    if staging.exists():
+        shutil.rmtree(staging)
+    staging.mkdir(parents=True)
+    state = {name: tensor.detach().cpu().contiguous() for name, tensor in model.state_dict().items()}
+    safetensors.torch.save_file(state, staging / "open_clip_model.safetensors")
+    save_config_for_hf(model, staging / "open_clip_config.json", model_config=model_config)
+    info = {
+        "clipft_version": __version__,
+        "image_features": "unnormalised encode_image output; R_i = cos(h[t] - h[t-1], g_i)",
+        "tasks": [{"name": task.name, "t1": task.t1, "t2": task.t2} for task in tasks],
+        "held_out_text_accuracy": accuracy,
+        "initialisation": describe_source(cfg.model),
+        "steps": cfg.steps,
+    }
+    (staging / "clipft.json").write_text(json.dumps(info, indent=2) + "\n")
+    shutil.copy(run / "config.yaml", staging / "config.yaml")
+    if (run / METRICS).is_file():
+        shutil.copy(run / METRICS, staging / METRICS)
+        shutil.copy(metrics_to_csv(run), staging / "metrics.csv")
+    parameters = sum(tensor.numel() for tensor in state.values())
+    (staging / "README.md").write_text(render_model_card(cfg, model_config, tasks, accuracy, parameters, export))
+    if export.exists():
+        shutil.rmtree(export)
+    staging.rename(export)
+    return export
+
+
+def render_model_card(
+    cfg, model_config: dict, tasks, accuracy: dict[str, float], parameters: int, export: Path, evaluation: str = ""
+) -> str:
+    from clipft.models import describe_source
+
+    vision = model_config.get("vision_cfg", {})
+    image_size = vision.get("image_size", "?")
+    config_text = json.dumps(dataclasses.asdict(cfg), indent=2)
+    loss = "the paper's per-pair 2x2 feature-difference contrastive loss"
+    if cfg.data.in_batch_negatives:
+        loss = "feature differences against every prompt of the run (in-batch negatives, not the paper's loss)"
+    return _template().substitute(
+        title=f"clipft {cfg.model.architecture.split(':')[-1].split('/')[-1]} fine-tuned on {len(tasks)} task(s)",
+        export_path=str(export),
+        architecture=cfg.model.architecture,
+        initialisation=describe_source(cfg.model),
+        parameters=f"{parameters / 1e6:.1f}M",
+        image_size=image_size,
+        steps=cfg.steps,
+        pairs_per_step=cfg.pairs_per_step,
+        learning_rate=cfg.learning_rate,
+        seed=cfg.seed,
+        loss=loss,
+        datasets="\n".join(f"- `{source}`" for source in cfg.data.datasets),
+        prompts="\n".join(f"| {task.name} | {task.t1} | {task.t2} |" for task in tasks),
+        validation_pairs=cfg.data.validation_pairs,
+        accuracy="\n".join(f"| {name} | {value:.3f} |" for name, value in accuracy.items()) or "| - | not measured |",
+        evaluation=evaluation or "Closed-loop evaluation tables are added by `clipft eval` when they exist.",
+        config=config_text,
+    )
+
+
+def publish(run: Path, repo_id: str, dry_run: bool = False, private: bool = False) -> list[str]:
+    """Upload ``run/export`` to the Hub with huggingface_hub; return the files that go up."""
+    export = run / "export" if (run / "export").is_dir() else run
+    if not (export / "open_clip_config.json").is_file():
+        raise FileNotFoundError(f"{run}: no exported model (export/open_clip_config.json); finish the run first")
+    files = sorted(str(path.relative_to(export)) for path in export.rglob("*") if path.is_file())
+    if dry_run:
+        return files
+    from huggingface_hub import HfApi
+
+    api = HfApi()
+    api.create_repo(repo_id=repo_id, repo_type="model", private=private, exist_ok=True)
+    api.upload_folder(
+        repo_id=repo_id, folder_path=str(export), repo_type="model", commit_message=f"clipft {__version__} export"
+    )
+    return files

@@ -1,0 +1,368 @@
+"""``train(cfg)``: the contrastive fine-tune of paper Algorithm 1 (second half), with accelerate.
+
+Each optimizer step draws ``pairs_per_step`` frame pairs of one task each, encodes both images
+of every pair in one batched forward and the run's fixed prompts once, and takes the paper's
+feature-difference loss (``clipft.train.loss``). Checkpoints hold the model, optimizer,
+scheduler, RNG and sampler state, so ``--resume`` continues exactly: a run stopped and resumed
+ends with the same weights as an uninterrupted one. Ctrl-C saves a checkpoint first.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from clipft.collect.config import ConfigError
+from clipft.interrupt import StopRequest
+from clipft.train.config import TrainConfig
+from clipft.train.data import TaskFrames, load_task_frames, sample_pairs, split_by_episode
+from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets, text_accuracy
+
+CHECKPOINTS = "checkpoints"
+EXPORT = "export"
+METRICS = "metrics.jsonl"
+
+
+@dataclass
+class TrainResult:
+    run: Path
+    step: int
+    complete: bool
+    accuracy: dict[str, float]
+    export: Path | None
+    model: object = None
+    """The trained (unwrapped) open_clip model."""
+
+
+class SamplerState:
+    """The pair sampler's generator, checkpointed with accelerate's ``register_for_checkpointing``."""
+
+    def __init__(self, seed: int):
+        self.generator = torch.Generator().manual_seed(seed)
+        self.step = 0
+
+    def state_dict(self) -> dict:
+        return {"generator": self.generator.get_state(), "step": self.step}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.generator.set_state(state["generator"])
+        self.step = int(state["step"])
+
+
+def _seed(seed: int, purpose: str) -> int:
+    import zlib
+
+    return (seed * 1_000_003 + zlib.crc32(purpose.encode())) % (2**63)
+
+
+class PromptTable:
+    """The run's distinct prompts, tokenized once, and each task's (T1, T2) rows in it."""
+
+    def __init__(self, tasks: list[TaskFrames], tokenizer):
+        self.texts: list[str] = []
+        rows = []
+        for task in tasks:
+            pair = []
+            for text in (task.t1, task.t2):
+                if text not in self.texts:
+                    self.texts.append(text)
+                pair.append(self.texts.index(text))
+            rows.append(pair)
+        self.rows = torch.tensor(rows, dtype=torch.int64)  # (tasks, 2)
+        self.tokens = tokenizer(self.texts)
+
+
+def normalise_images(images: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
+    """uint8 (B, 3, S, S) -> the model's normalised float input (open_clip's ToTensor + Normalize)."""
+    return (images.float() / 255.0 - mean) / std
+
+
+def image_statistics(model) -> tuple[torch.Tensor, torch.Tensor]:
+    from open_clip.constants import OPENAI_DATASET_MEAN, OPENAI_DATASET_STD
+
+    mean = getattr(model.visual, "image_mean", None) or OPENAI_DATASET_MEAN
+    std = getattr(model.visual, "image_std", None) or OPENAI_DATASET_STD
+    return torch.tensor(mean).view(1, 3, 1, 1), torch.tensor(std).view(1, 3, 1, 1)
+
+
+def validation_pairs(tasks: list[TaskFrames], count: int, seed: int) -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
+    """Fixed random validation pairs per task (the same at every evaluation of a run)."""
+    generator = torch.Generator().manual_seed(_seed(seed, "validation"))
+    pairs = {}
+    for task in tasks:
+        _, first, second = sample_pairs([task], count, generator)
+        pairs[task.name] = (first, second)
+    return pairs
+
+
+@torch.no_grad()
+def encode_frames(model, images: torch.Tensor, mean, std, device, batch_size: int = 256) -> torch.Tensor:
+    features = []
+    for start in range(0, len(images), batch_size):
+        batch = normalise_images(images[start : start + batch_size], mean, std).to(device)
+        features.append(model.encode_image(batch).float().cpu())
+    return torch.cat(features)
+
+
+@torch.no_grad()
+def evaluate_text_accuracy(
+    model, tasks: list[TaskFrames], pairs: dict, prompts: PromptTable, mean, std, device
+) -> dict[str, float]:
+    """Held-out text accuracy A per task (paper eq. for A) on fixed validation pairs."""
+    was_training = model.training
+    model.eval()
+    text_features = model.encode_text(prompts.tokens.to(device)).float().cpu()
+    accuracy = {}
+    for number, task in enumerate(tasks):
+        first, second = pairs[task.name]
+        used = torch.unique(torch.cat([first, second]))
+        features = torch.zeros(len(task), text_features.shape[1])
+        features[used] = encode_frames(model, task.images[used], mean, std, device)
+        accuracy[task.name] = text_accuracy(
+            features[first], features[second], text_features[prompts.rows[number]], task.y[first], task.y[second]
+        )
+    model.train(was_training)
+    return accuracy
+
+
+def _parameter_groups(model, weight_decay: float) -> list[dict]:
+    decay, no_decay = [], []
+    for name, parameter in model.named_parameters():
+        if not parameter.requires_grad:
+            continue
+        exclude = parameter.ndim < 2 or "logit_scale" in name or "embedding" in name or name.endswith("bias")
+        (no_decay if exclude else decay).append(parameter)
+    return [{"params": decay, "weight_decay": weight_decay}, {"params": no_decay, "weight_decay": 0.0}]
+
+
+def _schedule(warmup: int, total: int):
+    def factor(step: int) -> float:
+        if step < warmup:
+            return (step + 1) / warmup
+        progress = (step - warmup) / max(1, total - warmup)
+        return 0.5 * (1 + math.cos(math.pi * min(1.0, progress)))
+
+    return factor
+
+
+def latest_checkpoint(run: Path) -> Path | None:
+    folder = run / CHECKPOINTS
+    steps = sorted(folder.glob("step-*"), key=lambda path: int(path.name.split("-")[1])) if folder.exists() else []
+    complete = [path for path in steps if (path / "trainer_state.json").is_file()]
+    return complete[-1] if complete else None
+
+
+def _comparable(config: dict) -> dict:
+    return {key: value for key, value in config.items() if key not in ("resume",)}
+
+
+def prepare_run_folder(cfg: TrainConfig) -> Path | None:
+    """Check the run folder; return the checkpoint to resume from (or None). Never overwrites."""
+    import draccus
+
+    run = Path(cfg.output)
+    saved_config = run / "config.yaml"
+    if run.exists() and any(run.iterdir()) and not cfg.resume:
+        raise ConfigError(f"{run} already holds a run; pass --resume to continue it, or choose another --output")
+    if cfg.resume and saved_config.is_file():
+        with saved_config.open() as stream:
+            saved = draccus.load(TrainConfig, stream)
+        if _comparable(dataclasses.asdict(saved)) != _comparable(dataclasses.asdict(cfg)):
+            differing = [
+                key
+                for key, value in _comparable(dataclasses.asdict(cfg)).items()
+                if dataclasses.asdict(saved).get(key) != value
+            ]
+            raise ConfigError(
+                f"--resume: {run} was started with other settings ({', '.join(differing)}); resume it with `clipft train {saved_config} --resume`"
+            )
+    return latest_checkpoint(run) if cfg.resume else None
+
+
+def save_config(cfg: TrainConfig, path: Path) -> None:
+    import draccus
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w") as stream:
+        stream.write(f"# Repeat: clipft train {path}   (continue it: add --resume)\n")
+        draccus.dump(dataclasses.replace(cfg, resume=False), stream)
+
+
+def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
+    """Fine-tune ``cfg.model`` on ``cfg.data``; see the module docstring."""
+    cfg.validate()
+    run = Path(cfg.output)
+    checkpoint = prepare_run_folder(cfg)
+
+    from accelerate import Accelerator
+    from tqdm import tqdm
+
+    from clipft.models import load_model
+
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+    torch.manual_seed(_seed(cfg.seed, "init"))
+    model, model_config, image_size, tokenizer = load_model(cfg.model)
+    frames = load_task_frames(cfg.data.datasets, image_size, cfg.data.tasks or None)
+    split_generator = torch.Generator().manual_seed(_seed(cfg.seed, "split"))
+    splits = [split_by_episode(task, cfg.data.validation_fraction, split_generator) for task in frames]
+    train_tasks = [train_part for train_part, _ in splits]
+    validation_tasks = [held_out for _, held_out in splits if held_out is not None]
+    for task in train_tasks:
+        if len(task) < 2:
+            raise ConfigError(f"task {task.name}: fewer than two training frames after the episode split")
+    prompts = PromptTable(train_tasks, tokenizer)
+    validation = validation_pairs(validation_tasks, cfg.data.validation_pairs, cfg.seed) if validation_tasks else {}
+
+    accelerator = Accelerator(
+        cpu=cfg.cpu,
+        mixed_precision=cfg.mixed_precision,
+        gradient_accumulation_steps=cfg.gradient_accumulation,
+        step_scheduler_with_optimizer=False,  # one schedule step per optimizer step, whatever the process count
+    )
+    micro_pairs = cfg.pairs_per_step // (cfg.gradient_accumulation * accelerator.num_processes)
+    if micro_pairs < 1:
+        raise ConfigError(f"pairs_per_step {cfg.pairs_per_step} is smaller than gradient_accumulation x processes")
+    optimizer = torch.optim.AdamW(
+        _parameter_groups(model, cfg.weight_decay), lr=cfg.learning_rate, betas=(0.9, 0.98), eps=1e-6
+    )
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, _schedule(cfg.warmup_steps, cfg.steps))
+    model, optimizer, scheduler = accelerator.prepare(model, optimizer, scheduler)
+    sampler = SamplerState(_seed(cfg.seed, f"pairs-{accelerator.process_index}"))
+    accelerator.register_for_checkpointing(sampler)
+    if checkpoint is not None:
+        accelerator.load_state(str(checkpoint))
+    elif accelerator.is_main_process:
+        save_config(cfg, run / "config.yaml")
+    unwrapped = accelerator.unwrap_model(model)
+    mean, std = image_statistics(unwrapped)
+    device = accelerator.device
+    tokens = prompts.tokens.to(device)
+    text_rows = prompts.rows.to(device)
+
+    progress = (progress_factory or tqdm)(
+        total=cfg.steps, initial=sampler.step, desc="train", unit="step", disable=not accelerator.is_main_process
+    )
+    metrics_file = run / METRICS
+    accuracy: dict[str, float] = {}
+    window_start, window_pairs = time.perf_counter(), 0
+    stop = StopRequest()
+    with stop:
+        while sampler.step < cfg.steps and not stop:
+            for _micro in range(cfg.gradient_accumulation):
+                task_index, first, second = sample_pairs(
+                    train_tasks, micro_pairs, sampler.generator, cfg.data.pair_margin
+                )
+                images1 = torch.stack(
+                    [train_tasks[t].images[i] for t, i in zip(task_index.tolist(), first.tolist(), strict=True)]
+                )
+                images2 = torch.stack(
+                    [train_tasks[t].images[i] for t, i in zip(task_index.tolist(), second.tolist(), strict=True)]
+                )
+                y1 = torch.stack(
+                    [train_tasks[t].y[i] for t, i in zip(task_index.tolist(), first.tolist(), strict=True)]
+                )
+                y2 = torch.stack(
+                    [train_tasks[t].y[i] for t, i in zip(task_index.tolist(), second.tolist(), strict=True)]
+                )
+                batch = normalise_images(torch.cat([images1, images2]), mean, std).to(device)
+                with accelerator.accumulate(model), accelerator.autocast():
+                    features = unwrapped.encode_image(batch)  # both images of every pair in one forward
+                    text_features = unwrapped.encode_text(tokens)  # the fixed prompts, once per micro-step
+                    features1, features2 = features[:micro_pairs], features[micro_pairs:]
+                    targets = pair_targets(y1, y2).to(device)
+                    pair_rows = text_rows[task_index.to(device)]
+                    scale = unwrapped.logit_scale.exp()
+                    if cfg.data.in_batch_negatives:
+                        positive = pair_rows.gather(1, targets[:, None]).squeeze(1)
+                        negative = pair_rows.gather(1, (1 - targets)[:, None]).squeeze(1)
+                        loss = in_batch_loss(features1, features2, text_features, positive, negative, scale)
+                    else:
+                        loss = feature_difference_loss(features1, features2, text_features[pair_rows], targets, scale)
+                    accelerator.backward(loss)
+                    optimizer.step()  # a no-op until the last micro-step (accelerate's accumulation)
+                    optimizer.zero_grad()
+                window_pairs += micro_pairs * accelerator.num_processes
+            scheduler.step()
+            with torch.no_grad():
+                unwrapped.logit_scale.clamp_(0, math.log(100))  # as CLIP
+            sampler.step += 1
+            progress.update(1)
+            step = sampler.step
+            if step % cfg.log_every == 0 or step == cfg.steps:
+                elapsed = time.perf_counter() - window_start
+                row = {
+                    "step": step,
+                    "loss": float(loss.detach()),
+                    "lr": scheduler.get_last_lr()[0],
+                    "pairs_per_s": window_pairs / elapsed,
+                    "logit_scale": float(scale.detach()),
+                }
+                progress.set_postfix(loss=f"{row['loss']:.3f}", pairs_per_s=f"{row['pairs_per_s']:.0f}")
+                _append_metrics(metrics_file, row, accelerator)
+            if validation and (step % cfg.eval_every == 0 or step == cfg.steps):
+                accuracy = evaluate_text_accuracy(unwrapped, validation_tasks, validation, prompts, mean, std, device)
+                _append_metrics(
+                    metrics_file,
+                    {"step": step, **{f"accuracy/{name}": value for name, value in accuracy.items()}},
+                    accelerator,
+                )
+            if step % cfg.checkpoint_every == 0 or step == cfg.steps:
+                save_checkpoint(accelerator, run, step, cfg.keep_checkpoints)
+            if step % cfg.log_every == 0 or step % cfg.eval_every == 0 or step % cfg.checkpoint_every == 0:
+                window_start, window_pairs = time.perf_counter(), 0  # pairs/s measures training only
+        if stop and sampler.step < cfg.steps:
+            save_checkpoint(accelerator, run, sampler.step, cfg.keep_checkpoints)
+    progress.close()
+    complete = sampler.step >= cfg.steps
+    export = None
+    if complete and accelerator.is_main_process:
+        if validation and not accuracy:
+            accuracy = evaluate_text_accuracy(unwrapped, validation_tasks, validation, prompts, mean, std, device)
+        from clipft.train.export import export_run
+
+        export = export_run(unwrapped, model_config, cfg, run, train_tasks, accuracy)
+    accelerator.wait_for_everyone()
+    return TrainResult(run=run, step=sampler.step, complete=complete, accuracy=accuracy, export=export, model=unwrapped)
+
+
+def _append_metrics(path: Path, row: dict, accelerator) -> None:
+    if not accelerator.is_main_process:
+        return
+    with path.open("a") as stream:
+        stream.write(json.dumps(row) + "\n")
+
+
+def save_checkpoint(accelerator, run: Path, step: int, keep: int) -> Path:
+    """Write checkpoints/step-N atomically (a partial folder is never taken for a checkpoint)."""
+    folder = run / CHECKPOINTS / f"step-{step:07d}"
+    if folder.exists():
+        shutil.rmtree(folder)
+    accelerator.save_state(str(folder))
+    if accelerator.is_main_process:
+        (folder / "trainer_state.json").write_text(json.dumps({"step": step}) + "\n")  # written last: marks it complete
+        checkpoints = sorted((run / CHECKPOINTS).glob("step-*"))
+        for old in checkpoints[:-keep]:
+            shutil.rmtree(old)
+    accelerator.wait_for_everyone()
+    return folder
+
+
+def metrics_to_csv(run: Path) -> Path:
+    """metrics.jsonl -> metrics.csv (one column per key seen)."""
+    rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines() if line.strip()]
+    columns = sorted({key for row in rows for key in row}, key=lambda key: (key != "step", key))
+    path = run / "metrics.csv"
+    with path.open("w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+    return path

@@ -1,0 +1,98 @@
+"""The paper's loss and text accuracy on hand-made features (known answers), and pair labels."""
+
+import math
+
+import pytest
+import torch
+
+from clipft.train.data import TaskFrames, sample_pairs, split_by_episode
+from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets, similarity_difference, text_accuracy
+
+
+def test_pair_targets_follow_the_paper():
+    y1 = torch.tensor([-0.3, -0.1, -0.2])
+    y2 = torch.tensor([-0.1, -0.3, -0.2])
+    # y2 > y1: T* = [T1, T2] (target 0); otherwise (including ties) [T2, T1] (target 1)
+    assert pair_targets(y1, y2).tolist() == [0, 1, 1]
+
+
+def hand_made(direction_of_t1: torch.Tensor, difference: torch.Tensor):
+    features1 = torch.zeros(1, 2)
+    features2 = difference.view(1, 2)
+    texts = torch.stack([direction_of_t1, -direction_of_t1]).view(1, 2, 2)
+    return features1, features2, texts
+
+
+def test_loss_known_answer():
+    # h2 - h1 points exactly at g(T1), y2 > y1: logits [[s, -s], [-s, s]] -> loss = log(1 + e^{-2s})
+    scale = torch.tensor(2.0)
+    features1, features2, texts = hand_made(torch.tensor([1.0, 0.0]), torch.tensor([3.0, 0.0]))
+    loss = feature_difference_loss(features1, features2, texts, torch.tensor([0]), scale)
+    assert float(loss) == pytest.approx(math.log(1 + math.exp(-4)), rel=1e-5)
+    # the same pair labelled the other way (y2 < y1) is maximally wrong: log(1 + e^{2s})
+    loss = feature_difference_loss(features1, features2, texts, torch.tensor([1]), scale)
+    assert float(loss) == pytest.approx(math.log(1 + math.exp(4)), rel=1e-5)
+
+
+def test_loss_of_orthogonal_difference_is_log_two():
+    features1, features2, texts = hand_made(torch.tensor([1.0, 0.0]), torch.tensor([0.0, 2.0]))
+    loss = feature_difference_loss(features1, features2, texts, torch.tensor([0]), torch.tensor(50.0))
+    assert float(loss) == pytest.approx(math.log(2))
+
+
+def test_loss_gradient_moves_the_difference_towards_the_right_text():
+    features2 = torch.tensor([[0.2, 1.0]], requires_grad=True)
+    texts = torch.tensor([[[1.0, 0.0], [-1.0, 0.0]]])
+    loss = feature_difference_loss(torch.zeros(1, 2), features2, texts, torch.tensor([0]), torch.tensor(5.0))
+    loss.backward()
+    assert features2.grad[0, 0] < 0  # descending increases the x component (towards g(T1))
+
+
+def test_in_batch_loss_known_answer():
+    texts = torch.tensor([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])  # three prompts of two tasks
+    difference = torch.tensor([[2.0, 0.0]])
+    loss = in_batch_loss(torch.zeros(1, 2), difference, texts, torch.tensor([0]), torch.tensor([1]), torch.tensor(1.0))
+    # rows h2-h1 -> [1, -1, 0], h1-h2 -> [-1, 1, 0]; each row's target has logit 1
+    expected = -math.log(math.e / (math.e + math.exp(-1) + 1))
+    assert float(loss) == pytest.approx(expected)
+
+
+def test_text_accuracy_on_hand_made_features():
+    g = torch.tensor([[1.0, 0.0], [-1.0, 0.0]])
+    h1 = torch.tensor([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0], [2.0, 1.0]])
+    h2 = torch.tensor([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 1.0]])
+    y1 = torch.tensor([-0.1, -0.1, -0.3, -0.2])  # pair 0: 1 nearer, h1 - h2 along g1 -> right
+    y2 = torch.tensor(
+        [-0.2, -0.2, -0.1, -0.2]
+    )  # pair 1: 1 nearer but h1 - h2 along g2 -> wrong; pair 2 right; pair 3 tie -> right
+    assert similarity_difference(h1[:1], h2[:1], g).item() == pytest.approx(2.0)
+    assert text_accuracy(h1, h2, g, y1, y2) == pytest.approx(0.75)
+
+
+def frames(episodes, y=None):
+    count = len(episodes)
+    return TaskFrames(
+        name="t",
+        t1="a",
+        t2="b",
+        images=torch.zeros(count, 3, 4, 4, dtype=torch.uint8),
+        y=torch.tensor(y if y is not None else [float(index) for index in range(count)], dtype=torch.float64),
+        episodes=torch.tensor(episodes),
+    )
+
+
+def test_split_is_by_episode():
+    task = frames([0] * 5 + [1] * 5 + [2] * 5 + [3] * 5 + [4] * 5)
+    train, validation = split_by_episode(task, 0.4, torch.Generator().manual_seed(0))
+    assert set(train.episodes.tolist()).isdisjoint(validation.episodes.tolist())
+    assert len(set(validation.episodes.tolist())) == 2 and len(train) + len(validation) == 25
+
+
+def test_pairs_are_distinct_frames_of_one_task_and_respect_the_margin():
+    tasks = [frames([0, 0, 1, 1], [0.0, 0.001, 0.5, 0.9]), frames([0, 1, 2], [0.0, 0.2, 0.4])]
+    task_index, first, second = sample_pairs(tasks, 500, torch.Generator().manual_seed(1), margin=0.01)
+    assert set(task_index.tolist()) == {0, 1}
+    assert bool((first != second).all())
+    for t, a, b in zip(task_index.tolist(), first.tolist(), second.tolist(), strict=True):
+        assert a < len(tasks[t]) and b < len(tasks[t])
+        assert abs(float(tasks[t].y[a] - tasks[t].y[b])) >= 0.01

@@ -1,0 +1,182 @@
+"""In-process training runs on small collected datasets: smoke, exact resume, export, bad input."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+from pathlib import Path
+
+import pytest
+import torch
+
+from clipft.collect.collector import collect
+from clipft.collect.config import CollectConfig, ConfigError
+from clipft.models import ModelConfig, ModelError
+from clipft.train.config import DataConfig, TrainConfig
+from clipft.train.trainer import train
+
+pytestmark = pytest.mark.metaworld
+REPO = Path(__file__).resolve().parents[1]
+
+
+class Progress:
+    def __init__(self, on_update=None):
+        self.on_update, self.updates = on_update, 0
+
+    def __call__(self, **kwargs):
+        return self
+
+    def update(self, count):
+        self.updates += 1
+        if self.on_update:
+            self.on_update(self.updates)
+
+    def set_postfix(self, **kwargs):
+        pass
+
+    def set_postfix_str(self, text):
+        pass
+
+    def close(self):
+        pass
+
+
+@pytest.fixture(scope="module")
+def datasets(tmp_path_factory) -> list[str]:
+    output = tmp_path_factory.mktemp("data")
+    collect(
+        CollectConfig(task="drawer-open,window-open", samples=80, output=str(output), image_size=64, episode_steps=150),
+        progress_factory=Progress(),
+    )
+    return [str(output / "drawer-open"), str(output / "window-open")]
+
+
+def smoke_config(datasets, output, **changes) -> TrainConfig:
+    config = TrainConfig(
+        output=str(output),
+        model=ModelConfig(architecture="clipft-tiny-p16-112"),
+        data=DataConfig(datasets=list(datasets), validation_fraction=0.34, validation_pairs=50),
+        steps=6,
+        pairs_per_step=8,
+        warmup_steps=2,
+        eval_every=3,
+        checkpoint_every=3,
+        log_every=1,
+        cpu=True,
+    )
+    for key, value in changes.items():
+        setattr(config, key, value)
+    return config
+
+
+def test_smoke_train_writes_metrics_checkpoints_and_export(datasets, tmp_path):
+    result = train(smoke_config(datasets, tmp_path / "run"), progress_factory=Progress())
+    assert result.complete and result.step == 6
+    assert set(result.accuracy) == {"drawer-open", "window-open"}
+    assert all(0.0 <= value <= 1.0 for value in result.accuracy.values())
+    lines = (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
+    assert (
+        len([line for line in lines if '"loss"' in line]) == 6
+        and len([line for line in lines if "accuracy/" in line]) == 2
+    )
+    assert (tmp_path / "run" / "config.yaml").read_text().startswith("# Repeat: clipft train")
+    for name in (
+        "open_clip_config.json",
+        "open_clip_model.safetensors",
+        "README.md",
+        "clipft.json",
+        "config.yaml",
+        "metrics.csv",
+    ):
+        assert (result.export / name).is_file(), name
+    card = (result.export / "README.md").read_text()
+    assert (
+        "open a drawer with a drawer handle" in card and "drawer-open" in card and "$" not in card.split("```yaml")[0]
+    )
+
+
+def test_exported_folder_loads_in_plain_open_clip_with_the_same_features(datasets, tmp_path):
+    import open_clip
+
+    result = train(smoke_config(datasets, tmp_path / "run"), progress_factory=Progress())
+    model, _, preprocess = open_clip.create_model_and_transforms(f"local-dir:{result.export}")
+    model.eval()
+    trained = result.model.eval()
+    images = torch.rand(3, 3, 112, 112)
+    tokens = open_clip.get_tokenizer(f"local-dir:{result.export}")(["open a drawer with a drawer handle"])
+    with torch.no_grad():
+        torch.testing.assert_close(model.encode_image(images), trained.encode_image(images))
+        torch.testing.assert_close(model.encode_text(tokens), trained.encode_text(tokens))
+
+
+def test_stopped_and_resumed_run_ends_with_the_same_weights(datasets, tmp_path):
+    from safetensors.torch import load_file
+
+    reference = train(smoke_config(datasets, tmp_path / "reference"), progress_factory=Progress())
+    interrupt = Progress(on_update=lambda updates: updates == 4 and os.kill(os.getpid(), signal.SIGINT))
+    stopped = train(smoke_config(datasets, tmp_path / "resumed"), progress_factory=interrupt)
+    assert not stopped.complete and stopped.step == 4 and stopped.export is None
+    with pytest.raises(ConfigError, match="--resume"):
+        train(smoke_config(datasets, tmp_path / "resumed"), progress_factory=Progress())
+    resumed = train(smoke_config(datasets, tmp_path / "resumed", resume=True), progress_factory=Progress())
+    assert resumed.complete and resumed.step == 6
+    expected = load_file(reference.export / "open_clip_model.safetensors")
+    actual = load_file(resumed.export / "open_clip_model.safetensors")
+    assert expected.keys() == actual.keys()
+    for name in expected:
+        torch.testing.assert_close(actual[name], expected[name], rtol=0, atol=0, msg=name)
+
+
+def test_in_batch_negatives_option_trains(datasets, tmp_path):
+    config = smoke_config(datasets, tmp_path / "run")
+    config.data.in_batch_negatives = True
+    result = train(config, progress_factory=Progress())
+    assert result.complete and "in-batch negatives" in (result.export / "README.md").read_text()
+
+
+def test_bad_inputs_fail_before_training(datasets, tmp_path):
+    stripped = tmp_path / "no-texts"
+    shutil.copytree(datasets[0], stripped)
+    (stripped / "meta" / "clipft.json").unlink()
+    cases = [
+        ({"data": DataConfig(datasets=[str(stripped)])}, ConfigError, "no task texts"),
+        ({"data": DataConfig(datasets=[str(tmp_path / "missing")])}, ConfigError, "does not exist"),
+        ({"model": ModelConfig(architecture="ViT-Q-99")}, ModelError, "not an open_clip architecture"),
+        ({"model": ModelConfig(pretrained=str(tmp_path / "none.pt"))}, ModelError, "neither a checkpoint file"),
+        ({"data": DataConfig(datasets=list(datasets), tasks=["door-open"])}, ConfigError, "door-open"),
+    ]
+    for changes, error, message in cases:
+        output = tmp_path / f"run-{message.split()[0]}"
+        with pytest.raises(error, match=message):
+            train(smoke_config(datasets, output, **changes), progress_factory=Progress())
+        assert not (output / "checkpoints").exists()
+
+
+def test_mismatched_checkpoint_is_a_clear_error(datasets, tmp_path):
+    result = train(smoke_config(datasets, tmp_path / "run"), progress_factory=Progress())
+    wrong = ModelConfig(
+        architecture="clipft-tiny-p32-224", pretrained=str(result.export / "open_clip_model.safetensors")
+    )
+    with pytest.raises(ModelError, match="cannot load"):
+        train(smoke_config(datasets, tmp_path / "other", model=wrong), progress_factory=Progress())
+
+
+def test_publish_dry_run_and_upload_calls(datasets, tmp_path, monkeypatch):
+    from clipft.cli import main
+
+    result = train(smoke_config(datasets, tmp_path / "run"), progress_factory=Progress())
+    assert main(["publish", str(result.run), "--repo-id", "someone/tiny", "--dry-run"]) == 0
+    calls = []
+
+    class RecordingApi:
+        def __getattr__(self, name):
+            return lambda *args, **kwargs: calls.append((name, kwargs))
+
+    import huggingface_hub
+
+    monkeypatch.setattr(huggingface_hub, "HfApi", RecordingApi)
+    assert main(["publish", str(result.run), "--repo-id", "someone/tiny"]) == 0
+    upload = dict(calls)["upload_folder"]
+    assert upload["repo_id"] == "someone/tiny" and upload["folder_path"] == str(result.export)
+    assert calls[0][0] == "create_repo"
