@@ -40,6 +40,7 @@ test-fast: install
 
 bench: install
 	$(VENV)/bin/clipft bench collect
+	$(VENV)/bin/clipft bench train
 
 lint: install
 	$(VENV)/bin/ruff check clipft tests

@@ -179,3 +179,100 @@ def bench_collect_main(argv: list[str]) -> int:
     if args.json:
         args.json.write_text(json.dumps(figures, indent=2) + "\n")
     return 0
+
+
+def _synthetic_tasks(count: int, frames: int, image_size: int, seed: int = 0):
+    """Random uint8 frames standing in for collected data (speed only depends on sizes)."""
+    import torch
+
+    from clipft.train.data import TaskFrames
+
+    generator = torch.Generator().manual_seed(seed)
+    return [
+        TaskFrames(
+            name=f"task-{index}",
+            t1=f"move the handle {index} towards its goal",
+            t2=f"move the handle {index} away from its goal",
+            images=torch.randint(0, 256, (frames, 3, image_size, image_size), dtype=torch.uint8, generator=generator),
+            y=torch.rand(frames, dtype=torch.float64, generator=generator),
+            episodes=torch.arange(frames) // 50,
+        )
+        for index in range(count)
+    ]
+
+
+def measure_train(architecture: str, pairs: int, steps: int, warmup: int = 1) -> dict:
+    """Pairs/s of the trainer's step beside the model-only forward+backward rate, in one process.
+
+    Model only: a fixed, pre-normalised batch on the device, forward + loss + backward +
+    optimizer step. Full: the same plus drawing the pairs and gathering and normalising their
+    images from in-memory uint8 frames (the trainer's ``draw_batch``), every step.
+    """
+    import torch
+
+    from clipft.models import ModelConfig, load_model
+    from clipft.train.trainer import PairEncoder, PromptTable, draw_batch, image_statistics, pair_loss
+
+    torch.manual_seed(0)
+    model, _config, image_size, tokenizer = load_model(ModelConfig(architecture=architecture))
+    tasks = _synthetic_tasks(6, 400, image_size)
+    prompts = PromptTable(tasks, tokenizer)
+    mean, std = image_statistics(model)
+    encoder = PairEncoder(model).train()
+    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-5)
+    generator = torch.Generator().manual_seed(0)
+
+    def step(batch) -> None:
+        loss, _ = pair_loss(encoder, batch, prompts.tokens, prompts.rows, "cpu", False)
+        loss.backward()
+        optimizer.step()
+        optimizer.zero_grad()
+
+    fixed = draw_batch(tasks, pairs, generator, 0.0, mean, std)
+    for _ in range(warmup):
+        step(fixed)
+    start = time.perf_counter()
+    for _ in range(steps):
+        step(fixed)
+    model_only = pairs * steps / (time.perf_counter() - start)
+    start = time.perf_counter()
+    for _ in range(steps):
+        step(draw_batch(tasks, pairs, generator, 0.0, mean, std))
+    full = pairs * steps / (time.perf_counter() - start)
+    return {
+        "architecture": architecture,
+        "pairs_per_step": pairs,
+        "model_only_pairs_per_s": model_only,
+        "pairs_per_s": full,
+    }
+
+
+def bench_train_main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="clipft bench train", description=measure_train.__doc__)
+    parser.add_argument(
+        "--architectures", default="clipft-tiny-p16-112,ViT-B-32", help="comma list of open_clip architectures"
+    )
+    parser.add_argument("--pairs", type=int, default=32, help="pairs per step")
+    parser.add_argument(
+        "--steps", type=int, default=0, help="timed steps per measurement (0: 20 for tiny models, 3 otherwise)"
+    )
+    parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    import torch
+
+    print(
+        f"clipft bench train: {args.pairs} pairs per step, {torch.get_num_threads()} torch threads, {os.cpu_count()} CPUs"
+    )
+    results = []
+    for architecture in args.architectures.split(","):
+        steps = args.steps or (20 if architecture.startswith("clipft-tiny") else 3)
+        result = measure_train(architecture, args.pairs, steps)
+        result["ratio"] = result["pairs_per_s"] / result["model_only_pairs_per_s"]
+        results.append(result)
+        print(
+            f"  {architecture:22s} model only {result['model_only_pairs_per_s']:7.1f} pairs/s   "
+            f"full step {result['pairs_per_s']:7.1f} pairs/s   ratio {result['ratio']:.2f} (target >= 0.9)"
+        )
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
+    return 0

@@ -31,8 +31,9 @@ commands:
             e.g. clipft push outputs/datasets/window-open --repo-id ORG/clipft-window-open
   info      summarise a collected dataset (loaded with plain lerobot)
             e.g. clipft info outputs/datasets/window-open
-  bench     measure speed (collect: samples/s beside render-only and physics-only rates)
-            e.g. clipft bench collect
+  bench     measure speed: collect (samples/s beside render-only and physics-only rates),
+            train (pairs/s beside the model-only forward+backward rate)
+            e.g. clipft bench collect; clipft bench train
 
 Run `clipft <command> --help` for the options of a command.
 """
@@ -198,13 +199,14 @@ def _info(argv: list[str]) -> int:
 
 def _bench(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
-        print("usage: clipft bench collect [--samples N] [--task NAME]")
+        print("usage: clipft bench {collect,train} [options]   (clipft bench collect --help)")
         return 0 if argv else 2
-    if argv[0] != "collect":
-        raise SystemExit(f"error: unknown benchmark {argv[0]!r}; available: collect")
-    from clipft.bench import bench_collect_main
+    from clipft import bench
 
-    return bench_collect_main(argv[1:])
+    benchmarks = {"collect": bench.bench_collect_main, "train": bench.bench_train_main}
+    if argv[0] not in benchmarks:
+        raise SystemExit(f"error: unknown benchmark {argv[0]!r}; available: {', '.join(benchmarks)}")
+    return benchmarks[argv[0]](argv[1:])
 
 
 COMMANDS: dict[str, Callable[[list[str]], int]] = {

@@ -133,6 +133,62 @@ def evaluate_text_accuracy(
     return accuracy
 
 
+@dataclass
+class PairBatch:
+    """One micro-batch: both images of every pair stacked (first images, then second images)."""
+
+    images: torch.Tensor
+    """Normalised float (2B, 3, S, S)."""
+    y1: torch.Tensor
+    y2: torch.Tensor
+    task_index: torch.Tensor
+
+
+def draw_batch(tasks: list[TaskFrames], count: int, generator: torch.Generator, margin: float, mean, std) -> PairBatch:
+    """Sample ``count`` pairs and gather their images and labels from the in-memory frames."""
+    task_index, first, second = sample_pairs(tasks, count, generator, margin)
+    images = torch.empty((2 * count, *tasks[0].images.shape[1:]), dtype=torch.uint8)
+    y1 = torch.empty(count, dtype=torch.float64)
+    y2 = torch.empty(count, dtype=torch.float64)
+    for number, task in enumerate(tasks):
+        rows = (task_index == number).nonzero().flatten()
+        if len(rows):
+            images[rows], images[count + rows] = task.images[first[rows]], task.images[second[rows]]
+            y1[rows], y2[rows] = task.y[first[rows]], task.y[second[rows]]
+    return PairBatch(normalise_images(images, mean, std), y1, y2, task_index)
+
+
+class PairEncoder(torch.nn.Module):
+    """CLIP's unnormalised image and text features in one forward (what accelerate/DDP wrap).
+
+    open_clip's own forward normalises the features; the paper's loss needs h2 - h1 of the
+    raw image features, and a wrapped forward is what keeps gradient sync correct under DDP.
+    """
+
+    def __init__(self, clip):
+        super().__init__()
+        self.clip = clip
+
+    def forward(self, images: torch.Tensor, tokens: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        return self.clip.encode_image(images), self.clip.encode_text(tokens), self.clip.logit_scale.exp()
+
+
+def pair_loss(
+    encoder, pairs: PairBatch, tokens: torch.Tensor, text_rows: torch.Tensor, device, in_batch_negatives: bool
+):
+    """Encode both images of every pair in one forward and the prompts once; return (loss, logit scale)."""
+    count = len(pairs.y1)
+    features, text_features, scale = encoder(pairs.images.to(device, non_blocking=True), tokens)
+    features1, features2 = features[:count], features[count:]
+    targets = pair_targets(pairs.y1, pairs.y2).to(device)
+    pair_rows = text_rows[pairs.task_index.to(device)]
+    if in_batch_negatives:
+        positive = pair_rows.gather(1, targets[:, None]).squeeze(1)
+        negative = pair_rows.gather(1, (1 - targets)[:, None]).squeeze(1)
+        return in_batch_loss(features1, features2, text_features, positive, negative, scale), scale
+    return feature_difference_loss(features1, features2, text_features[pair_rows], targets, scale), scale
+
+
 def _parameter_groups(model, weight_decay: float) -> list[dict]:
     decay, no_decay = [], []
     for name, parameter in model.named_parameters():
@@ -235,14 +291,14 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
         _parameter_groups(model, cfg.weight_decay), lr=cfg.learning_rate, betas=(0.9, 0.98), eps=1e-6
     )
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, _schedule(cfg.warmup_steps, cfg.steps))
-    model, optimizer, scheduler = accelerator.prepare(model, optimizer, scheduler)
+    encoder, optimizer, scheduler = accelerator.prepare(PairEncoder(model), optimizer, scheduler)
     sampler = SamplerState(_seed(cfg.seed, f"pairs-{accelerator.process_index}"))
     accelerator.register_for_checkpointing(sampler)
     if checkpoint is not None:
         accelerator.load_state(str(checkpoint))
     elif accelerator.is_main_process:
         save_config(cfg, run / "config.yaml")
-    unwrapped = accelerator.unwrap_model(model)
+    unwrapped = accelerator.unwrap_model(encoder).clip
     mean, std = image_statistics(unwrapped)
     device = accelerator.device
     tokens = prompts.tokens.to(device)
@@ -258,35 +314,9 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     with stop:
         while sampler.step < cfg.steps and not stop:
             for _micro in range(cfg.gradient_accumulation):
-                task_index, first, second = sample_pairs(
-                    train_tasks, micro_pairs, sampler.generator, cfg.data.pair_margin
-                )
-                images1 = torch.stack(
-                    [train_tasks[t].images[i] for t, i in zip(task_index.tolist(), first.tolist(), strict=True)]
-                )
-                images2 = torch.stack(
-                    [train_tasks[t].images[i] for t, i in zip(task_index.tolist(), second.tolist(), strict=True)]
-                )
-                y1 = torch.stack(
-                    [train_tasks[t].y[i] for t, i in zip(task_index.tolist(), first.tolist(), strict=True)]
-                )
-                y2 = torch.stack(
-                    [train_tasks[t].y[i] for t, i in zip(task_index.tolist(), second.tolist(), strict=True)]
-                )
-                batch = normalise_images(torch.cat([images1, images2]), mean, std).to(device)
-                with accelerator.accumulate(model), accelerator.autocast():
-                    features = unwrapped.encode_image(batch)  # both images of every pair in one forward
-                    text_features = unwrapped.encode_text(tokens)  # the fixed prompts, once per micro-step
-                    features1, features2 = features[:micro_pairs], features[micro_pairs:]
-                    targets = pair_targets(y1, y2).to(device)
-                    pair_rows = text_rows[task_index.to(device)]
-                    scale = unwrapped.logit_scale.exp()
-                    if cfg.data.in_batch_negatives:
-                        positive = pair_rows.gather(1, targets[:, None]).squeeze(1)
-                        negative = pair_rows.gather(1, (1 - targets)[:, None]).squeeze(1)
-                        loss = in_batch_loss(features1, features2, text_features, positive, negative, scale)
-                    else:
-                        loss = feature_difference_loss(features1, features2, text_features[pair_rows], targets, scale)
+                pairs = draw_batch(train_tasks, micro_pairs, sampler.generator, cfg.data.pair_margin, mean, std)
+                with accelerator.accumulate(encoder), accelerator.autocast():
+                    loss, scale = pair_loss(encoder, pairs, tokens, text_rows, device, cfg.data.in_batch_negatives)
                     accelerator.backward(loss)
                     optimizer.step()  # a no-op until the last micro-step (accelerate's accumulation)
                     optimizer.zero_grad()
