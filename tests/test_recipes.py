@@ -59,3 +59,14 @@ def test_unknown_architecture_lists_known_ones():
     config = _parse_config(TrainConfig, [str(REPO / "recipes" / "smoke.yaml"), "--model.architecture=ViT-Q-99"])
     with pytest.raises(ModelError, match="clipft-tiny-p16-112"):
         config.validate()
+
+
+def test_tensorboard_needs_its_package():
+    import importlib.util
+
+    config = _parse_config(TrainConfig, [str(REPO / "recipes" / "smoke.yaml"), "--tensorboard"])
+    if importlib.util.find_spec("tensorboard") is None:
+        with pytest.raises(ConfigError, match="pip install tensorboard"):
+            config.validate()
+    else:
+        config.validate()

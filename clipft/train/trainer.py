@@ -308,6 +308,7 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
         total=cfg.steps, initial=sampler.step, desc="train", unit="step", disable=not accelerator.is_main_process
     )
     metrics_file = run / METRICS
+    tensorboard = _tensorboard_writer(cfg, run, accelerator)
     accuracy: dict[str, float] = {}
     window_start, window_pairs = time.perf_counter(), 0
     stop = StopRequest()
@@ -337,13 +338,14 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
                     "logit_scale": float(scale.detach()),
                 }
                 progress.set_postfix(loss=f"{row['loss']:.3f}", pairs_per_s=f"{row['pairs_per_s']:.0f}")
-                _append_metrics(metrics_file, row, accelerator)
+                _append_metrics(metrics_file, row, accelerator, tensorboard)
             if validation and (step % cfg.eval_every == 0 or step == cfg.steps):
                 accuracy = evaluate_text_accuracy(unwrapped, validation_tasks, validation, prompts, mean, std, device)
                 _append_metrics(
                     metrics_file,
                     {"step": step, **{f"accuracy/{name}": value for name, value in accuracy.items()}},
                     accelerator,
+                    tensorboard,
                 )
             if step % cfg.checkpoint_every == 0 or step == cfg.steps:
                 save_checkpoint(accelerator, run, step, cfg.keep_checkpoints)
@@ -352,6 +354,8 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
         if stop and sampler.step < cfg.steps:
             save_checkpoint(accelerator, run, sampler.step, cfg.keep_checkpoints)
     progress.close()
+    if tensorboard is not None:
+        tensorboard.close()
     complete = sampler.step >= cfg.steps
     export = None
     if complete and accelerator.is_main_process:
@@ -364,11 +368,26 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     return TrainResult(run=run, step=sampler.step, complete=complete, accuracy=accuracy, export=export, model=unwrapped)
 
 
-def _append_metrics(path: Path, row: dict, accelerator) -> None:
+def _append_metrics(path: Path, row: dict, accelerator, tensorboard=None) -> None:
     if not accelerator.is_main_process:
         return
     with path.open("a") as stream:
         stream.write(json.dumps(row) + "\n")
+    if tensorboard is not None:
+        for key, value in row.items():
+            if key != "step":
+                tensorboard.add_scalar(key, value, row["step"])
+
+
+def _tensorboard_writer(cfg: TrainConfig, run: Path, accelerator):
+    """A tensorboard SummaryWriter in RUN/tensorboard when asked for (needs the tensorboard package)."""
+    if not cfg.tensorboard or not accelerator.is_main_process:
+        return None
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError as error:
+        raise ConfigError("tensorboard: true needs the tensorboard package (pip install tensorboard)") from error
+    return SummaryWriter(str(run / "tensorboard"))
 
 
 def save_checkpoint(accelerator, run: Path, step: int, keep: int) -> Path:
