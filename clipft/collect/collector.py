@@ -441,7 +441,11 @@ def _check_render_backend(task: TaskSpec, cfg: CollectConfig) -> None:
     """Open (and close) one renderer before anything is written, so a missing GL fails first."""
     from clipft.sim.metaworld_scene import MetaWorldScene
 
-    MetaWorldScene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps).close()
+    scene = MetaWorldScene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps)
+    try:
+        scene.open_renderer()
+    finally:
+        scene.close()
 
 
 def push_dataset(root: Path, repo_id: str, private: bool = False) -> None:

@@ -139,7 +139,6 @@ class MetaWorldScene:
         self.camera = camera
         self.image_size = image_size
         self._mujoco = mujoco
-        self._benchmark_seed: int | None = None
         benchmark = _benchmark(task.env_id, 0)
         self.env = benchmark.train_classes[task.env_id]()
         self.env.max_path_length = max_steps if max_steps is not None else task.episode_steps
@@ -159,12 +158,7 @@ class MetaWorldScene:
                 model.site(site).rgba[3] = 0.0
             except KeyError:  # not every MetaWorld scene has every marker
                 pass
-        try:
-            self._renderer = mujoco.Renderer(model, image_size, image_size)
-        except Exception as error:  # mujoco raises FatalError or RuntimeError depending on the backend
-            raise RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})") from error
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self._renderer = None  # made on first render: trials that only need positions never open GL
         self._flip = camera in FLIPPED_CAMERAS
 
     def reset(self, variation: Variation) -> Observation:
@@ -183,8 +177,21 @@ class MetaWorldScene:
         raw, _reward, _terminated, _truncated, info = self.env.step(np.asarray(action, dtype=np.float32))
         return Observation.from_env(self.env, raw), info
 
+    def open_renderer(self) -> None:
+        """Create the offscreen renderer (raises RenderBackendError, with the fix, when GL is missing)."""
+        if self._renderer is not None:
+            return
+        mujoco = self._mujoco
+        try:
+            self._renderer = mujoco.Renderer(self.env.model, self.image_size, self.image_size)
+        except Exception as error:  # mujoco raises FatalError or RuntimeError depending on the backend
+            raise RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})") from error
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+
     def render(self) -> np.ndarray:
         """The camera image as uint8 (H, W, 3): what the collector stores and the controller sees."""
+        self.open_renderer()
         self._renderer.update_scene(self.env.data, camera=self.camera)
         image = self._renderer.render()
         if self._flip:
@@ -197,5 +204,7 @@ class MetaWorldScene:
         return self.task.success_distance_of(tuple(float(value) for value in offset))
 
     def close(self) -> None:
-        self._renderer.close()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
         self.env.close()

@@ -1,0 +1,69 @@
+"""Closed-loop trials: a scorer's signal drives the randomized controller in a world.
+
+A scorer turns what the world shows into the controller's signal numerator: the Goal oracle
+(the target is known: paper section 4.2) here; CLIP scorers (R1 - R2 of image-feature
+differences) plug into the same ``reset``/``signal`` interface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from clipft.control.controller import ControllerConfig, RandomizedController, goal_signal
+
+
+class GoalScorer:
+    """The paper's Goal oracle: -(|r_i - x_i,o[t]|^2 - |r_i - x_i,o[t-1]|^2) per axis."""
+
+    name = "Goal"
+    needs_images = False
+
+    def reset(self, observation) -> None:
+        self._object_before = observation.object.copy()
+
+    def signal(self, observation) -> np.ndarray:
+        signal = goal_signal(observation.target, observation.object, self._object_before)
+        self._object_before = observation.object.copy()
+        return signal
+
+
+@dataclass
+class TrialRecords:
+    """Per-trial outcome of a lockstep batch."""
+
+    distance: np.ndarray
+    """(K, steps + 1) handle-to-target distance along the handle's motion, from reset to the last step."""
+    success_any: np.ndarray
+    """(K,) within tolerance at any step."""
+    success_final: np.ndarray
+    """(K,) within tolerance at the last step."""
+    metaworld_success_any: np.ndarray
+    metaworld_success_final: np.ndarray
+
+
+def run_trials(
+    world, scorer, variations, steps: int, tolerance: float, config: ControllerConfig, rng: np.random.Generator
+) -> TrialRecords:
+    """Run ``len(variations)`` trials of ``steps`` control steps in lockstep."""
+    observation = world.reset(variations)
+    scorer.reset(observation)
+    controller = RandomizedController(config, world.trials, rng)
+    controller.reset(observation.robot, observation.object)
+    distances = [observation.success_distance]
+    metaworld_any = np.zeros(world.trials, dtype=bool)
+    for _ in range(steps):
+        command = controller.step(scorer.signal(observation), observation.robot, observation.object)
+        world.act(command)
+        observation = world.observe()
+        distances.append(observation.success_distance)
+        metaworld_any |= observation.metaworld_success
+    distance = np.stack(distances, axis=1)
+    return TrialRecords(
+        distance=distance,
+        success_any=(distance <= tolerance).any(axis=1),
+        success_final=distance[:, -1] <= tolerance,
+        metaworld_success_any=metaworld_any,
+        metaworld_success_final=observation.metaworld_success,
+    )

@@ -1,0 +1,158 @@
+"""The paper's CLIP feature-based randomized controller (section 3.2, simulation details 4.2).
+
+Robot-agnostic and vectorised over K trials run in lockstep. Per control step t and axis i:
+
+- a *signal* numerator S_i[t]: for a CLIP scorer S_i = R1[t] - R2[t] (the same for every axis),
+  R_j = cos(h[t] - h[t-1], g_j); for the Goal oracle S_i = -(|r_i - x_i,o[t]|^2 - |r_i - x_i,o[t-1]|^2);
+- dV_i = S_i / (x_i,R[t] - x_i,R[t-1])  (paper eq. grad; 0 where the robot did not move);
+- approach term (eq. grad2): dV_i -= (|x_i,o - x_i,R|^2[t] - |x_i,o - x_i,R|^2[t-1]) / (x_i,R[t] - x_i,R[t-1]),
+  with x_o replaced by x_o + [0, 0, lift] while the robot is stuck (eq. des-pos: it travelled
+  less than delta_e over the last ``stuck_window`` steps and the object moved less than delta_o
+  from its start);
+- clip: dV_i in [-lambda_i, lambda_i] (eq. grad3);
+- u_i = c Delta_i (Delta = +-1, p = 0.5) on odd steps, u_i = alpha dV_i / (sqrt(v_i) + eps) on even
+  steps, v_i = beta v_i + (1 - beta) dV_i^2 (RMSprop, eqs. rmsprop1-2; v is updated on the even
+  steps, where the gradient estimated from the preceding random move is used).
+
+Where the paper is ambiguous the choices are documented in ``ControllerConfig``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class ControllerConfig:
+    """Gains and switches of the randomized controller (defaults: the paper's simulation values)."""
+
+    c: float = 0.2
+    """Amplitude of the random move on odd steps."""
+    alpha: float = 1.0
+    """RMSprop step size."""
+    beta: float = 0.5
+    """RMSprop decay of the squared-gradient average."""
+    epsilon: float = 1e-8
+    """RMSprop epsilon."""
+    limits: list[float] = field(default_factory=lambda: [1.0, 1.0, 0.1])
+    """lambda_i: per-axis clip of dV (paper: [1.0, 1.0, 0.1])."""
+    approach: bool = True
+    """Add the term that pulls the end effector to the object (eq. grad2)."""
+    stuck_escape: bool = True
+    """Aim 'lift' above the object while the robot is stuck (eq. des-pos)."""
+    delta_e: float = 0.02
+    """Stuck when the robot travelled less than this (m) over the last stuck_window steps..."""
+    delta_o: float = 0.05
+    """...and the object is within this distance (m) of its start."""
+    stuck_window: int = 10
+    """Steps in the paper's 'last 1.0 s' (0.1 s control steps)."""
+    lift: float = 0.05
+    """Height (m) above the object aimed at while stuck."""
+    rmsprop: bool = True
+    """Scale the gradient with RMSprop (off: f(dV) = alpha dV, the original randomized control)."""
+    random_moves: bool = True
+    """Alternate random and gradient moves (off: gradient moves only, estimated from the last move)."""
+    min_displacement: float = 1e-9
+    """Robot displacements below this count as no move (dV = 0 on that axis)."""
+
+    def validate(self) -> None:
+        if self.c <= 0 or self.alpha <= 0 or self.epsilon <= 0:
+            raise ValueError("controller c, alpha and epsilon must be > 0")
+        if not 0 <= self.beta < 1:
+            raise ValueError(f"controller beta must be in [0, 1), got {self.beta}")
+        if len(self.limits) != 3 or min(self.limits) <= 0:
+            raise ValueError(f"controller limits must be three positive numbers, got {self.limits}")
+        if self.stuck_window < 1:
+            raise ValueError("controller stuck_window must be >= 1")
+
+
+def divide_by_displacement(numerator: np.ndarray, displacement: np.ndarray, minimum: float) -> np.ndarray:
+    """numerator / displacement per axis, 0 where the robot did not move along that axis."""
+    moved = np.abs(displacement) > minimum
+    return np.where(moved, numerator / np.where(moved, displacement, 1.0), 0.0)
+
+
+def goal_signal(target: np.ndarray, object_now: np.ndarray, object_before: np.ndarray) -> np.ndarray:
+    """The Goal oracle's numerator per axis: -(|r_i - x_i,o[t]|^2 - |r_i - x_i,o[t-1]|^2).
+
+    The paper prints the object displacement as its denominator; that is 0/0 on most steps
+    and otherwise reduces to 2(r - x_o), no gradient of the robot's move. Dividing by the
+    robot displacement, as the CLIP form does, is what the controller applies.
+    """
+    return -((target - object_now) ** 2 - (target - object_before) ** 2)
+
+
+class RandomizedController:
+    """K trials of the randomized controller in lockstep (arrays of shape (K, 3))."""
+
+    def __init__(self, config: ControllerConfig, trials: int, rng: np.random.Generator):
+        config.validate()
+        self.config = config
+        self.trials = trials
+        self.rng = rng
+        self.limits = np.asarray(config.limits, dtype=np.float64)
+
+    def reset(self, robot: np.ndarray, obj: np.ndarray) -> None:
+        """Start all trials from their first observation (robot and object positions, (K, 3))."""
+        self.step_index = 0
+        self.robot_before = np.array(robot, dtype=np.float64)
+        self.object_before = np.array(obj, dtype=np.float64)
+        self.object_start = np.array(obj, dtype=np.float64)
+        self.v = np.zeros((self.trials, 3))
+        self.robot_history = [self.robot_before.copy()]
+        self.last_dv = np.zeros((self.trials, 3))
+        self.stuck = np.zeros(self.trials, dtype=bool)
+
+    def _approach_targets(self, robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
+        """x_o, or x_o + [0, 0, lift] for stuck trials (eq. des-pos)."""
+        config = self.config
+        history = np.stack(self.robot_history[-(config.stuck_window + 1) :])  # (W+1, K, 3)
+        travelled = (
+            np.linalg.norm(np.diff(history, axis=0), axis=2).sum(axis=0) if len(history) > 1 else np.zeros(self.trials)
+        )
+        window_full = len(history) > config.stuck_window
+        self.stuck = (
+            config.stuck_escape
+            & window_full
+            & (travelled < config.delta_e)
+            & (np.linalg.norm(obj - self.object_start, axis=1) < config.delta_o)
+        )
+        return obj + self.stuck[:, None] * np.array([0.0, 0.0, config.lift])
+
+    def gradient(self, signal: np.ndarray, robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
+        """dV (K, 3) from the signal numerator of the last move (eqs. grad, grad2, grad3)."""
+        config = self.config
+        displacement = robot - self.robot_before
+        dv = divide_by_displacement(np.broadcast_to(signal, robot.shape), displacement, config.min_displacement)
+        if config.approach:
+            target = self._approach_targets(robot, obj)
+            before = self.object_before + self.stuck[:, None] * np.array([0.0, 0.0, config.lift])
+            change = (target - robot) ** 2 - (before - self.robot_before) ** 2
+            dv = dv - divide_by_displacement(change, displacement, config.min_displacement)
+        return np.clip(dv, -self.limits, self.limits)
+
+    def step(self, signal: np.ndarray, robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
+        """The next command u (K, 3) given this step's signal (K,) or (K, 3) and positions (K, 3)."""
+        config = self.config
+        robot = np.asarray(robot, dtype=np.float64)
+        obj = np.asarray(obj, dtype=np.float64)
+        signal = np.asarray(signal, dtype=np.float64)
+        if signal.ndim == 1:
+            signal = signal[:, None]
+        self.robot_history.append(robot.copy())
+        self.step_index += 1
+        dv = self.gradient(signal, robot, obj)
+        self.last_dv = dv
+        random_step = config.random_moves and self.step_index % 2 == 1
+        if random_step:
+            command = config.c * self.rng.choice([-1.0, 1.0], size=(self.trials, 3))
+        elif config.rmsprop:
+            self.v = config.beta * self.v + (1 - config.beta) * dv**2
+            command = config.alpha * dv / (np.sqrt(self.v) + config.epsilon)
+        else:
+            command = config.alpha * dv
+        self.robot_before = robot
+        self.object_before = obj
+        return command

@@ -1,0 +1,90 @@
+"""K MetaWorld trials in lockstep behind the controller's world interface.
+
+The world observes end-effector (hand) and handle positions, and the camera images when a
+scorer needs them (through ``MetaWorldScene.render``, the same function the collector used),
+and applies the controller's per-axis command as MetaWorld's xyz action with the gripper held
+closed (+1: needed for drawer-open; the paper leaves the gripper unspecified).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from clipft.sim.metaworld_scene import MetaWorldScene, Variation
+from clipft.tasks import TaskSpec
+
+
+@dataclass
+class WorldObservation:
+    robot: np.ndarray
+    """(K, 3) end-effector positions."""
+    object: np.ndarray
+    """(K, 3) handle positions."""
+    target: np.ndarray
+    """(K, 3) handle goal positions (only the Goal oracle may look)."""
+    images: np.ndarray | None
+    """(K, H, W, 3) uint8 camera images, when rendering."""
+    success_distance: np.ndarray
+    """(K,) handle-to-target distance along the handle's motion."""
+    metaworld_success: np.ndarray
+    """(K,) MetaWorld's own info['success']."""
+
+
+class MetaWorldWorld:
+    """K scenes of one task; ``reset(variations)`` then ``observe()`` / ``act(commands)``."""
+
+    def __init__(
+        self,
+        task: TaskSpec,
+        trials: int,
+        camera: str = "corner4",
+        image_size: int = 224,
+        render: bool = True,
+        steps: int | None = None,
+    ):
+        self.task = task
+        self.render = render
+        self.scenes = [
+            MetaWorldScene(task, camera=camera, image_size=image_size, max_steps=steps or task.episode_steps)
+            for _ in range(trials)
+        ]
+        self._observations = [None] * trials
+        self._success = np.zeros(trials, dtype=bool)
+
+    @property
+    def trials(self) -> int:
+        return len(self.scenes)
+
+    def reset(self, variations: list[Variation]) -> WorldObservation:
+        for number, (scene, variation) in enumerate(zip(self.scenes, variations, strict=True)):
+            self._observations[number] = scene.reset(variation)
+        self._success[:] = False
+        return self.observe()
+
+    def observe(self) -> WorldObservation:
+        observations = self._observations
+        return WorldObservation(
+            robot=np.stack([observation.robot_position for observation in observations]),
+            object=np.stack([observation.object_position for observation in observations]),
+            target=np.stack([observation.target_position for observation in observations]),
+            images=np.stack([scene.render() for scene in self.scenes]) if self.render else None,
+            success_distance=np.array(
+                [
+                    scene.success_distance(observation)
+                    for scene, observation in zip(self.scenes, observations, strict=True)
+                ]
+            ),
+            metaworld_success=self._success.copy(),
+        )
+
+    def act(self, commands: np.ndarray) -> None:
+        for number, (scene, command) in enumerate(zip(self.scenes, commands, strict=True)):
+            action = np.append(np.clip(command, -1.0, 1.0), 1.0)
+            self._observations[number], info = scene.step(action)
+            self._success[number] = bool(info.get("success", False))
+
+    def close(self) -> None:
+        for scene in self.scenes:
+            scene.close()

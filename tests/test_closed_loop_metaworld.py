@@ -1,0 +1,52 @@
+"""A short real MetaWorld closed-loop run with the Goal oracle (marked: runs the simulator)."""
+
+import numpy as np
+import pytest
+
+from clipft.control.closed_loop import GoalScorer, run_trials
+from clipft.control.controller import ControllerConfig
+from clipft.control.metaworld_world import MetaWorldWorld
+from clipft.sim.metaworld_scene import Variation
+from clipft.tasks import PAPER_TASKS
+
+pytestmark = pytest.mark.metaworld
+
+
+@pytest.mark.parametrize("name", ["window-close", "drawer-open"])
+def test_goal_oracle_solves_a_task(name):
+    task = PAPER_TASKS[name]
+    world = MetaWorldWorld(task, trials=2, render=False)
+    try:
+        records = run_trials(
+            world,
+            GoalScorer(),
+            [Variation(0, 0), Variation(0, 1)],
+            task.episode_steps,
+            task.success_distance,
+            ControllerConfig(),
+            np.random.default_rng(0),
+        )
+    finally:
+        world.close()
+    assert records.distance.shape == (2, task.episode_steps + 1)
+    assert records.success_any.all()
+    assert records.distance[:, -1].max() < records.distance[:, 0].min()  # it moved the handle to the goal
+
+
+def test_without_the_stuck_escape_drawer_open_fails():
+    """ENVIRONMENT.md: the stuck escape is essential for drawer-open (1.00 -> 0.00 without it)."""
+    task = PAPER_TASKS["drawer-open"]
+    world = MetaWorldWorld(task, trials=2, render=False)
+    try:
+        records = run_trials(
+            world,
+            GoalScorer(),
+            [Variation(0, 0), Variation(0, 1)],
+            400,
+            task.success_distance,
+            ControllerConfig(stuck_escape=False),
+            np.random.default_rng(0),
+        )
+    finally:
+        world.close()
+    assert not records.success_any.any()

@@ -1,0 +1,108 @@
+"""The randomized controller: each term against hand-computed values, and a fake world."""
+
+import numpy as np
+import pytest
+
+from clipft.control.controller import ControllerConfig, RandomizedController, goal_signal
+
+
+def controller(**changes) -> RandomizedController:
+    config = ControllerConfig(**changes)
+    return RandomizedController(config, trials=1, rng=np.random.default_rng(0))
+
+
+def test_odd_steps_are_random_moves_of_amplitude_c():
+    control = controller(approach=False)
+    control.reset(np.zeros((1, 3)), np.zeros((1, 3)))
+    command = control.step(np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))
+    assert set(np.abs(command).ravel()) == {0.2}
+
+
+def test_even_step_is_rmsprop_of_the_clipped_gradient():
+    control = controller(approach=False)
+    control.reset(np.zeros((1, 3)), np.zeros((1, 3)))
+    control.step(np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))  # t = 1: random
+    robot = np.array([[0.002, -0.004, 0.001]])
+    command = control.step(np.array([0.001]), robot, np.zeros((1, 3)))  # t = 2: gradient
+    dv = np.clip(0.001 / robot[0], [-1.0, -1.0, -0.1], [1.0, 1.0, 0.1])  # [0.5, -0.25, 0.1 (clipped from 1.0)]
+    np.testing.assert_allclose(control.last_dv[0], dv)
+    v = 0.5 * 0 + 0.5 * dv**2
+    np.testing.assert_allclose(command[0], 1.0 * dv / (np.sqrt(v) + 1e-8))
+    np.testing.assert_allclose(control.v[0], v)
+
+
+def test_no_move_gives_no_gradient():
+    control = controller(approach=False)
+    control.reset(np.zeros((1, 3)), np.zeros((1, 3)))
+    control.step(np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))
+    control.step(np.array([0.3]), np.array([[0.0, 0.01, 0.0]]), np.zeros((1, 3)))
+    # only y moved: dV_y = 0.3 / 0.01 = 30, clipped to lambda_y = 1; x and z have no gradient
+    assert control.last_dv[0].tolist() == [0.0, 1.0, 0.0]
+
+
+def test_approach_term_pulls_the_robot_to_the_object():
+    control = controller()
+    obj = np.array([[0.1, 0.0, 0.0]])
+    control.reset(np.zeros((1, 3)), obj)
+    control.step(np.zeros(1), np.zeros((1, 3)), obj)
+    robot = np.array([[0.01, 0.0, 0.0]])  # moved 1 cm towards the object along x
+    control.step(np.zeros(1), robot, obj)
+    expected = -((0.1 - 0.01) ** 2 - 0.1**2) / 0.01  # = +0.19: keep moving towards the object
+    assert control.last_dv[0, 0] == pytest.approx(expected)
+
+
+def test_stuck_escape_aims_above_the_object():
+    control = controller(stuck_window=3)
+    obj = np.array([[0.0, 0.0, 0.0]])
+    robot = np.array([[0.0, 0.0, 0.0]])
+    control.reset(robot, obj)
+    for _ in range(3):
+        control.step(np.zeros(1), robot, obj)
+    assert bool(control.stuck[0])
+    far = controller(stuck_window=3)
+    far.reset(robot, obj)
+    moved = obj + np.array([[0.1, 0.0, 0.0]])  # the object has left its start: not stuck
+    for _ in range(3):
+        far.step(np.zeros(1), robot, moved)
+    assert not bool(far.stuck[0])
+
+
+def test_goal_signal_rewards_moves_towards_the_target():
+    target = np.array([[0.0, 0.0, 0.0]])
+    signal = goal_signal(target, np.array([[0.1, 0.2, 0.0]]), np.array([[0.2, 0.1, 0.0]]))
+    np.testing.assert_allclose(signal, [[0.03, -0.03, 0.0]])
+
+
+class FakeWorld:
+    """A point robot rigidly carrying the object; commands move it by 1 cm per unit."""
+
+    def __init__(self, trials: int, rng: np.random.Generator):
+        self.robot = rng.uniform(-0.3, 0.3, (trials, 3))
+        self.target = rng.uniform(-0.3, 0.3, (trials, 3))
+
+    def act(self, command: np.ndarray) -> None:
+        self.robot = self.robot + 0.01 * np.clip(command, -1, 1)
+
+    def distance(self) -> np.ndarray:
+        return np.linalg.norm(self.robot - self.target, axis=1)
+
+
+def run_fake(sign: float, steps: int = 400) -> np.ndarray:
+    rng = np.random.default_rng(1)
+    world = FakeWorld(20, rng)
+    control = RandomizedController(
+        ControllerConfig(approach=False, stuck_escape=False, limits=[1.0, 1.0, 1.0]), 20, rng
+    )
+    control.reset(world.robot, world.robot)
+    before = world.distance()
+    for _ in range(steps):
+        now = world.distance()
+        signal = sign * np.sign(before - now)  # a scorer that knows whether the last move went towards the goal
+        before = now
+        world.act(control.step(signal, world.robot, world.robot))
+    return world.distance()
+
+
+def test_fake_world_reaches_the_goal_with_a_known_sign_scorer_and_fails_flipped():
+    assert np.all(run_fake(+1.0) < 0.03)
+    assert np.all(run_fake(-1.0) > 0.2)
