@@ -23,6 +23,8 @@ commands:
   train     contrastive fine-tune of an open_clip model on feature-difference/text pairs
             e.g. clipft train recipes/tiny-multitask.yaml
                  clipft train outputs/runs/tiny/config.yaml --resume
+  eval      closed-loop success (paper Table 4) and text accuracy (Table 5) for several scorers
+            e.g. clipft eval eval/paper-sim.yaml --trials=10
   publish   upload a run's exported model (open_clip Hub folder and model card)
             e.g. clipft publish outputs/runs/tiny --repo-id ORG/clipft-tiny --dry-run
   merge     merge datasets of one task (from --shard runs or interrupted workers) into one
@@ -116,6 +118,23 @@ def _train(argv: list[str]) -> int:
         f"stopped at step {result.step}; checkpoint saved. Continue: clipft train {result.run / 'config.yaml'} --resume"
     )
     return 130
+
+
+def _eval(argv: list[str]) -> int:
+    from clipft.eval.config import EvalConfig
+
+    cfg = _parse_config(EvalConfig, argv)
+    from clipft.eval.evaluate import evaluate
+
+    results = evaluate(cfg)
+    print((Path(cfg.output) / "table.md").read_text())
+    print(f"outputs in {cfg.output}: table.md, results.json, results.csv, episodes.jsonl, plots")
+    if not results["complete"]:
+        print(
+            f"interrupted: finished trials are kept; complete with clipft eval {Path(cfg.output) / 'config.yaml'} --resume"
+        )
+        return 130
+    return 0
 
 
 def _publish(argv: list[str]) -> int:
@@ -212,6 +231,7 @@ def _bench(argv: list[str]) -> int:
 COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "collect": _collect,
     "train": _train,
+    "eval": _eval,
     "publish": _publish,
     "merge": _merge,
     "push": _push,

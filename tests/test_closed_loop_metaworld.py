@@ -50,3 +50,28 @@ def test_without_the_stuck_escape_drawer_open_fails():
     finally:
         world.close()
     assert not records.success_any.any()
+
+
+def test_clip_scorer_drives_a_short_trial():
+    import torch
+
+    from clipft.control.clip_scorer import ClipScorer
+    from clipft.models import ModelConfig
+
+    task = PAPER_TASKS["drawer-open"]
+    torch.manual_seed(0)
+    scorer = ClipScorer(ModelConfig(architecture="clipft-tiny-p16-112"), task.t1, task.t2)
+    world = MetaWorldWorld(task, trials=2, image_size=64, render=True, steps=20)
+    try:
+        records = run_trials(
+            world,
+            scorer,
+            [Variation(0, 0), Variation(0, 1)],
+            20,
+            task.success_distance,
+            ControllerConfig(),
+            np.random.default_rng(0),
+        )
+    finally:
+        world.close()
+    assert records.distance.shape == (2, 21) and np.isfinite(records.distance).all()

@@ -44,9 +44,16 @@ class TrialRecords:
 
 
 def run_trials(
-    world, scorer, variations, steps: int, tolerance: float, config: ControllerConfig, rng: np.random.Generator
-) -> TrialRecords:
-    """Run ``len(variations)`` trials of ``steps`` control steps in lockstep."""
+    world,
+    scorer,
+    variations,
+    steps: int,
+    tolerance: float,
+    config: ControllerConfig,
+    rng: np.random.Generator,
+    stop=None,
+) -> TrialRecords | None:
+    """Run ``len(variations)`` trials of ``steps`` control steps in lockstep (None if ``stop`` was raised)."""
     observation = world.reset(variations)
     scorer.reset(observation)
     controller = RandomizedController(config, world.trials, rng)
@@ -54,6 +61,8 @@ def run_trials(
     distances = [observation.success_distance]
     metaworld_any = np.zeros(world.trials, dtype=bool)
     for _ in range(steps):
+        if stop:
+            return None
         command = controller.step(scorer.signal(observation), observation.robot, observation.object)
         world.act(command)
         observation = world.observe()

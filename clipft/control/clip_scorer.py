@@ -1,0 +1,58 @@
+"""The CLIP scorer: R1 - R2 = cos(h[t] - h[t-1], g1) - cos(h[t] - h[t-1], g2) for K trials at once.
+
+Any open_clip model or checkpoint (zero-shot or fine-tuned) loads through the same code as
+training (``clipft.models``). Each camera image is encoded once (h[t] is kept as the next
+step's h[t-1]), all K images of a step go through one batched forward, and the two prompts
+are encoded once per scorer. Images get exactly the training preprocessing: PIL bicubic
+resize to the model's input size, then open_clip's normalisation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from clipft.models import ModelConfig, load_model
+from clipft.train.loss import similarity_difference
+from clipft.train.trainer import image_statistics, normalise_images
+
+
+def preprocess_images(images: np.ndarray, size: int) -> torch.Tensor:
+    """(K, H, W, 3) uint8 -> (K, 3, size, size) uint8, resized as the training data was."""
+    from PIL import Image
+
+    if images.shape[1:3] == (size, size):
+        return torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))
+    resized = [np.asarray(Image.fromarray(image).resize((size, size), Image.Resampling.BICUBIC)) for image in images]
+    return torch.from_numpy(np.stack(resized).transpose(0, 3, 1, 2).copy())
+
+
+class ClipScorer:
+    """Scores the last motion of each trial against a task's T1/T2 with an open_clip model."""
+
+    needs_images = True
+
+    def __init__(self, model_config: ModelConfig, t1: str, t2: str, name: str | None = None, device: str = "cpu"):
+        self.model, _config, self.image_size, tokenizer = load_model(model_config)
+        self.model.eval().to(device)
+        self.device = device
+        self.name = name or model_config.pretrained or model_config.architecture
+        self.mean, self.std = image_statistics(self.model)
+        with torch.no_grad():
+            self.text_features = self.model.encode_text(tokenizer([t1, t2]).to(device)).float().cpu()
+        self._before: torch.Tensor | None = None
+
+    @torch.no_grad()
+    def encode(self, images: np.ndarray) -> torch.Tensor:
+        batch = normalise_images(preprocess_images(images, self.image_size), self.mean, self.std).to(self.device)
+        return self.model.encode_image(batch).float().cpu()
+
+    def reset(self, observation) -> None:
+        self._before = self.encode(observation.images)
+
+    def signal(self, observation) -> np.ndarray:
+        """R1 - R2 per trial, (K,): the same numerator on every axis."""
+        now = self.encode(observation.images)
+        margin = similarity_difference(now, self._before, self.text_features)
+        self._before = now
+        return margin.numpy().astype(np.float64)

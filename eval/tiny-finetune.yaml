@@ -1,0 +1,26 @@
+# Run: clipft train recipes/tiny-multitask.yaml && clipft eval eval/tiny-finetune.yaml
+# Goal oracle beside clipft's tiny model fine-tuned by recipes/tiny-multitask.yaml (Tables 4 and 5).
+tasks: all
+trials: 100
+steps: 0
+seed: 0
+lockstep: 10
+camera: corner4
+image_size: 224
+output: outputs/eval/tiny-finetune
+scorers:
+- name: Goal
+  kind: goal
+- name: tiny (finetune)
+  kind: clip
+  model:
+    architecture: clipft-tiny-p16-112
+    pretrained: local-dir:outputs/runs/tiny-multitask/export
+text_accuracy_datasets:
+- outputs/datasets/metaworld-6task-heldout/drawer-close
+- outputs/datasets/metaworld-6task-heldout/drawer-open
+- outputs/datasets/metaworld-6task-heldout/door-close
+- outputs/datasets/metaworld-6task-heldout/door-open
+- outputs/datasets/metaworld-6task-heldout/window-close
+- outputs/datasets/metaworld-6task-heldout/window-open
+text_accuracy_pairs: 2000

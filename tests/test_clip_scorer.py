@@ -1,0 +1,58 @@
+"""The CLIP scorer: training-identical preprocessing, one batched forward per step, R1 - R2."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import torch
+
+from clipft.control.clip_scorer import ClipScorer, preprocess_images
+from clipft.models import ModelConfig
+from clipft.train.loss import similarity_difference
+from clipft.train.trainer import normalise_images
+
+
+@dataclass
+class Seen:
+    images: np.ndarray
+
+
+@pytest.fixture(scope="module")
+def scorer():
+    torch.manual_seed(0)
+    return ClipScorer(
+        ModelConfig(architecture="clipft-tiny-p16-112"),
+        "open a drawer with a drawer handle",
+        "close a drawer with a drawer handle",
+    )
+
+
+def test_signal_is_r1_minus_r2_with_one_forward_per_step(scorer, monkeypatch):
+    rng = np.random.default_rng(0)
+    first, second = (rng.integers(0, 256, (4, 224, 224, 3), dtype=np.uint8) for _ in range(2))
+    calls = []
+    original = scorer.model.encode_image
+    monkeypatch.setattr(scorer.model, "encode_image", lambda batch: calls.append(len(batch)) or original(batch))
+    scorer.reset(Seen(first))
+    signal = scorer.signal(Seen(second))
+    assert calls == [4, 4]  # each image encoded once, the K images of a step in one batch
+    expected = similarity_difference(scorer.encode(second), scorer.encode(first), scorer.text_features)
+    np.testing.assert_allclose(signal, expected.numpy(), rtol=1e-5, atol=1e-6)
+    assert signal.shape == (4,)
+
+
+def test_preprocessing_matches_the_training_pipeline(scorer):
+    import io
+
+    from PIL import Image
+
+    from clipft.train.data import _decode
+
+    image = np.random.default_rng(1).integers(0, 256, (224, 224, 3), dtype=np.uint8)
+    png = io.BytesIO()
+    Image.fromarray(image).save(png, format="png")
+    training = torch.from_numpy(_decode(png.getvalue(), 112))[None]
+    np.testing.assert_array_equal(preprocess_images(image[None], 112).numpy(), training.numpy())
+    with torch.no_grad():
+        expected = scorer.model.encode_image(normalise_images(training, scorer.mean, scorer.std))
+    torch.testing.assert_close(scorer.encode(image[None]), expected)

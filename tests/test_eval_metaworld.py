@@ -1,0 +1,147 @@
+"""clipft eval smoke runs: every output file, resume after an interrupt, and bad suites."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import pytest
+
+from clipft.collect.config import ConfigError
+from clipft.eval.config import EvalConfig, ScorerConfig
+from clipft.eval.evaluate import evaluate
+from clipft.models import ModelConfig, ModelError
+from clipft.tasks import TaskError
+
+pytestmark = pytest.mark.metaworld
+
+
+class Progress:
+    def __init__(self, on_update=None):
+        self.on_update, self.updates = on_update, 0
+
+    def __call__(self, **kwargs):
+        return self
+
+    def update(self, count):
+        self.updates += 1
+        if self.on_update:
+            self.on_update(self.updates)
+
+    def set_postfix_str(self, text):
+        pass
+
+    def close(self):
+        pass
+
+
+@pytest.fixture(scope="module")
+def heldout(tmp_path_factory):
+    from clipft.collect.collector import collect
+    from clipft.collect.config import CollectConfig
+
+    output = tmp_path_factory.mktemp("heldout")
+    collect(
+        CollectConfig(task="window-close", samples=40, output=str(output), image_size=64, episode_steps=150, seed=2000),
+        progress_factory=Progress(),
+    )
+    return str(output / "window-close")
+
+
+def suite(output, **changes) -> EvalConfig:
+    config = EvalConfig(
+        tasks="window-close",
+        trials=3,
+        steps=30,
+        lockstep=2,
+        image_size=64,
+        output=str(output),
+        scorers=[
+            ScorerConfig(name="Goal", kind="goal"),
+            ScorerConfig(name="tiny", kind="clip", model=ModelConfig(architecture="clipft-tiny-p16-112")),
+        ],
+    )
+    for key, value in changes.items():
+        setattr(config, key, value)
+    return config
+
+
+def test_eval_writes_every_output(tmp_path, heldout):
+    results = evaluate(
+        suite(tmp_path / "run", text_accuracy_datasets=[heldout], text_accuracy_pairs=100), progress_factory=Progress()
+    )
+    assert results["complete"]
+    for name in (
+        "table.md",
+        "results.json",
+        "results.csv",
+        "episodes.jsonl",
+        "config.yaml",
+        "distance_window-close.png",
+        "success.png",
+    ):
+        assert (tmp_path / "run" / name).is_file(), name
+    records = [json.loads(line) for line in (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()]
+    assert sorted((row["scorer"], row["trial"]) for row in records) == [
+        ("Goal", 0),
+        ("Goal", 1),
+        ("Goal", 2),
+        ("tiny", 0),
+        ("tiny", 1),
+        ("tiny", 2),
+    ]
+    assert all(
+        {"variation_seed", "variation_index", "success_any", "success_final", "final_distance", "metaworld_success_any"}
+        <= set(row)
+        for row in records
+    )
+    assert 0.0 <= results["text_accuracy"]["window-close"]["tiny"] <= 1.0
+    table = (tmp_path / "run" / "table.md").read_text()
+    assert "| window-close |" in table and "Text accuracy" in table
+
+
+def test_same_suite_and_seed_give_the_same_records(tmp_path):
+    first = evaluate(suite(tmp_path / "a", scorers=[ScorerConfig()]), progress_factory=Progress())
+    second = evaluate(suite(tmp_path / "b", scorers=[ScorerConfig()]), progress_factory=Progress())
+    assert first["success"] == second["success"]
+    assert (tmp_path / "a" / "episodes.jsonl").read_text() == (tmp_path / "b" / "episodes.jsonl").read_text()
+
+
+def test_interrupted_eval_keeps_finished_trials_and_resumes(tmp_path):
+    config = suite(tmp_path / "run", scorers=[ScorerConfig()], trials=4)
+    interrupt = Progress(on_update=lambda updates: updates == 1 and os.kill(os.getpid(), signal.SIGINT))
+    first = evaluate(config, progress_factory=interrupt)
+    assert not first["complete"]
+    kept = (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()
+    assert len(kept) == 2  # the first lockstep chunk finished before the stop
+    with pytest.raises(ConfigError, match="--resume"):
+        evaluate(config, progress_factory=Progress())
+    config.resume = True
+    resumed = evaluate(config, progress_factory=Progress())
+    lines = (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()
+    assert resumed["complete"] and len(lines) == 4 and lines[:2] == kept
+
+
+def test_bad_suites_fail_before_any_trial(tmp_path, heldout):
+    import shutil
+
+    with pytest.raises(TaskError):
+        evaluate(suite(tmp_path / "a", tasks="drawer-opne"), progress_factory=Progress())
+    with pytest.raises(ModelError):
+        evaluate(
+            suite(
+                tmp_path / "b",
+                scorers=[
+                    ScorerConfig(name="x", kind="clip", model=ModelConfig(pretrained=str(tmp_path / "missing.pt")))
+                ],
+            ),
+            progress_factory=Progress(),
+        )
+    stripped = tmp_path / "no-texts"
+    shutil.copytree(heldout, stripped)
+    (stripped / "meta" / "clipft.json").unlink()
+    with pytest.raises(ConfigError, match="no task texts"):
+        evaluate(suite(tmp_path / "c", text_accuracy_datasets=[str(stripped)]), progress_factory=Progress())
+    for name in ("a", "b", "c"):
+        assert not (tmp_path / name / "episodes.jsonl").exists()
