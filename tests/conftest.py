@@ -70,3 +70,28 @@ class FixedPolicy:
 @pytest.fixture
 def fake_scene_factory():
     return FakeScene
+
+
+class Progress:
+    """A tqdm stand-in for the library's progress hooks; ``on_update(n)`` runs at the n-th update."""
+
+    def __init__(self, on_update=None):
+        self.on_update = on_update
+        self.updates = 0
+
+    def __call__(self, **kwargs):
+        return self
+
+    def update(self, count):
+        self.updates += 1
+        if self.on_update:
+            self.on_update(self.updates)
+
+    def set_postfix(self, **kwargs):
+        pass
+
+    def set_postfix_str(self, text):
+        pass
+
+    def close(self):
+        pass

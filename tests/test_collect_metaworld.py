@@ -10,6 +10,7 @@ import signal
 
 import numpy as np
 import pytest
+from conftest import Progress
 
 from clipft.collect.collector import StopRequest, behaviour_policy, collect, push_dataset, rollout
 from clipft.collect.config import CollectConfig, ConfigError
@@ -19,28 +20,6 @@ from clipft.tasks import PAPER_TASKS
 pytestmark = pytest.mark.metaworld
 
 SMALL = {"image_size": 64, "episode_steps": 300}
-
-
-class Progress:
-    """Progress stand-in; ``on_update`` lets a test act when a rollout is saved."""
-
-    def __init__(self, on_update=None):
-        self.on_update = on_update
-        self.updates = 0
-
-    def __call__(self, **kwargs):
-        return self
-
-    def update(self, count):
-        self.updates += 1
-        if self.on_update:
-            self.on_update(self.updates)
-
-    def set_postfix_str(self, text):
-        pass
-
-    def close(self):
-        pass
 
 
 def load(root, task):

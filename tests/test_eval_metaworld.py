@@ -7,6 +7,7 @@ import os
 import signal
 
 import pytest
+from conftest import Progress
 
 from clipft.collect.config import ConfigError
 from clipft.eval.config import EvalConfig, ScorerConfig
@@ -15,25 +16,6 @@ from clipft.models import ModelConfig, ModelError
 from clipft.tasks import TaskError
 
 pytestmark = pytest.mark.metaworld
-
-
-class Progress:
-    def __init__(self, on_update=None):
-        self.on_update, self.updates = on_update, 0
-
-    def __call__(self, **kwargs):
-        return self
-
-    def update(self, count):
-        self.updates += 1
-        if self.on_update:
-            self.on_update(self.updates)
-
-    def set_postfix_str(self, text):
-        pass
-
-    def close(self):
-        pass
 
 
 @pytest.fixture(scope="module")

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from conftest import Progress
 
 from clipft.collect.collector import collect
 from clipft.collect.config import CollectConfig, ConfigError
@@ -18,28 +19,6 @@ from clipft.train.trainer import train
 
 pytestmark = pytest.mark.metaworld
 REPO = Path(__file__).resolve().parents[1]
-
-
-class Progress:
-    def __init__(self, on_update=None):
-        self.on_update, self.updates = on_update, 0
-
-    def __call__(self, **kwargs):
-        return self
-
-    def update(self, count):
-        self.updates += 1
-        if self.on_update:
-            self.on_update(self.updates)
-
-    def set_postfix(self, **kwargs):
-        pass
-
-    def set_postfix_str(self, text):
-        pass
-
-    def close(self):
-        pass
 
 
 @pytest.fixture(scope="module")
