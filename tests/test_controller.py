@@ -106,3 +106,17 @@ def run_fake(sign: float, steps: int = 400) -> np.ndarray:
 def test_fake_world_reaches_the_goal_with_a_known_sign_scorer_and_fails_flipped():
     assert np.all(run_fake(+1.0) < 0.03)
     assert np.all(run_fake(-1.0) > 0.2)
+
+
+def test_signal_gain_scales_the_scorer_term_only():
+    def gradient(gain):
+        control = controller(signal_gain=gain)
+        obj = np.array([[0.1, 0.0, 0.0]])
+        control.reset(np.zeros((1, 3)), obj)
+        control.step(np.zeros(1), np.zeros((1, 3)), obj)
+        control.step(np.array([0.001]), np.array([[0.01, 0.0, 0.0]]), obj)
+        return control.last_dv[0, 0]
+
+    approach = -((0.1 - 0.01) ** 2 - 0.1**2) / 0.01
+    assert gradient(0.0) == pytest.approx(approach)
+    assert gradient(1.0) == pytest.approx(approach + 0.001 / 0.01)

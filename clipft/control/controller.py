@@ -38,6 +38,8 @@ class ControllerConfig:
     """RMSprop epsilon."""
     limits: list[float] = field(default_factory=lambda: [1.0, 1.0, 0.1])
     """lambda_i: per-axis clip of dV (paper: [1.0, 1.0, 0.1])."""
+    signal_gain: float = 1.0
+    """Multiplies the scorer's signal before dV (1: the paper; 0: approach and random moves only, an ablation)."""
     approach: bool = True
     """Add the term that pulls the end effector to the object (eq. grad2)."""
     stuck_escape: bool = True
@@ -141,6 +143,7 @@ class RandomizedController:
         signal = np.asarray(signal, dtype=np.float64)
         if signal.ndim == 1:
             signal = signal[:, None]
+        signal = config.signal_gain * signal
         self.robot_history.append(robot.copy())
         self.step_index += 1
         dv = self.gradient(signal, robot, obj)
