@@ -90,6 +90,7 @@ def _collect(argv: list[str]) -> int:
 
     cfg = _parse_config(CollectConfig, argv)
     from clipft.collect.collector import collect
+    from clipft.collect.dataset import repo_id_for
 
     results = collect(cfg)
     complete = all(result.complete for result in results)
@@ -97,7 +98,7 @@ def _collect(argv: list[str]) -> int:
         state = "complete" if result.complete else "INTERRUPTED (continue with --resume)"
         print(f"{result.task}: {result.samples} samples in {result.episodes} episodes at {result.root} [{state}]")
         print(
-            f"  load: LeRobotDataset('clipft/metaworld-{result.task}', root='{result.root}'); card: {result.root / 'README.md'}"
+            f"  load: LeRobotDataset('{repo_id_for(result.task)}', root='{result.root}'); card: {result.root / 'README.md'}"
         )
     return 0 if complete else 130
 
@@ -168,7 +169,7 @@ def _merge(argv: list[str]) -> int:
     parser.add_argument("--output", type=Path, required=True, help="destination folder (must not exist)")
     args = parser.parse_args(argv)
     from clipft.collect.collector import stored_rollouts
-    from clipft.collect.dataset import DatasetMeta, merge_datasets, write_card
+    from clipft.collect.dataset import DatasetMeta, merge_datasets, repo_id_for, write_card
 
     if args.output.exists():
         raise SystemExit(f"error: {args.output} already exists; merge into a new folder")
@@ -176,7 +177,7 @@ def _merge(argv: list[str]) -> int:
     merge_datasets(
         args.sources,
         args.output,
-        f"clipft/metaworld-{metas[0].task}",
+        repo_id_for(metas[0].task),
         samples_target=sum(meta.samples_target for meta in metas),
     )
     samples, episodes = stored_rollouts(args.output)

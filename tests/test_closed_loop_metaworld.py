@@ -12,22 +12,27 @@ from clipft.tasks import PAPER_TASKS
 pytestmark = pytest.mark.metaworld
 
 
-@pytest.mark.parametrize("name", ["window-close", "drawer-open"])
-def test_goal_oracle_solves_a_task(name):
-    task = PAPER_TASKS[name]
-    world = MetaWorldWorld(task, trials=2, render=False)
+def two_trials(task, scorer, steps, config, **world_options):
+    """Trials on variations 0 and 1 of MT1 seed 0, the world closed afterwards."""
+    world = MetaWorldWorld(task, trials=2, steps=steps, **world_options)
     try:
-        records = run_trials(
+        return run_trials(
             world,
-            GoalScorer(),
+            scorer,
             [Variation(0, 0), Variation(0, 1)],
-            task.episode_steps,
+            steps,
             task.success_distance,
-            ControllerConfig(),
+            config,
             np.random.default_rng(0),
         )
     finally:
         world.close()
+
+
+@pytest.mark.parametrize("name", ["window-close", "drawer-open"])
+def test_goal_oracle_solves_a_task(name):
+    task = PAPER_TASKS[name]
+    records = two_trials(task, GoalScorer(), task.episode_steps, ControllerConfig(), render=False)
     assert records.distance.shape == (2, task.episode_steps + 1)
     assert records.success_any.all()
     assert records.distance[:, -1].max() < records.distance[:, 0].min()  # it moved the handle to the goal
@@ -36,19 +41,7 @@ def test_goal_oracle_solves_a_task(name):
 def test_without_the_stuck_escape_drawer_open_fails():
     """ENVIRONMENT.md: the stuck escape is essential for drawer-open (1.00 -> 0.00 without it)."""
     task = PAPER_TASKS["drawer-open"]
-    world = MetaWorldWorld(task, trials=2, render=False)
-    try:
-        records = run_trials(
-            world,
-            GoalScorer(),
-            [Variation(0, 0), Variation(0, 1)],
-            400,
-            task.success_distance,
-            ControllerConfig(stuck_escape=False),
-            np.random.default_rng(0),
-        )
-    finally:
-        world.close()
+    records = two_trials(task, GoalScorer(), 400, ControllerConfig(stuck_escape=False), render=False)
     assert not records.success_any.any()
 
 
@@ -61,17 +54,5 @@ def test_clip_scorer_drives_a_short_trial():
     task = PAPER_TASKS["drawer-open"]
     torch.manual_seed(0)
     scorer = ClipScorer(ModelConfig(architecture="clipft-tiny-p16-112"), task.t1, task.t2)
-    world = MetaWorldWorld(task, trials=2, image_size=64, render=True, steps=20)
-    try:
-        records = run_trials(
-            world,
-            scorer,
-            [Variation(0, 0), Variation(0, 1)],
-            20,
-            task.success_distance,
-            ControllerConfig(),
-            np.random.default_rng(0),
-        )
-    finally:
-        world.close()
+    records = two_trials(task, scorer, 20, ControllerConfig(), image_size=64, render=True)
     assert records.distance.shape == (2, 21) and np.isfinite(records.distance).all()

@@ -355,7 +355,7 @@ def _merge_leftover_shards(task: TaskSpec, root: Path, shard_folder: Path, targe
     )
     if shards:
         sources = ([root] if root.exists() else []) + shards
-        merge_datasets(sources, root, repo_id_for(task), samples_target=target)
+        merge_datasets(sources, root, repo_id_for(task.name), samples_target=target)
     shutil.rmtree(shard_folder)
     if not any(shard_folder.parent.iterdir()):
         shard_folder.parent.rmdir()
@@ -453,7 +453,7 @@ def push_dataset(root: Path, repo_id: str, private: bool = False) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     meta = DatasetMeta.read(root)
-    dataset = LeRobotDataset(f"clipft/metaworld-{meta.task}", root=root)
+    dataset = LeRobotDataset(repo_id_for(meta.task), root=root)
     dataset.repo_id = repo_id
     card = (root / "README.md").read_text().split("---\n", 2)[-1]
     dataset.push_to_hub(tags=["clipft", "metaworld", meta.task], private=private, dataset_description=card)

@@ -178,9 +178,9 @@ class DatasetMeta:
         return DatasetMeta(**json.loads(path.read_text()))
 
 
-def repo_id_for(task: TaskSpec) -> str:
+def repo_id_for(task_name: str) -> str:
     """Local LeRobot repo id of a task's dataset (the Hub id is chosen at push time)."""
-    return f"clipft/metaworld-{task.name}"
+    return f"clipft/metaworld-{task_name}"
 
 
 def create_dataset(root: Path, task: TaskSpec, image_size: int):
@@ -188,7 +188,7 @@ def create_dataset(root: Path, task: TaskSpec, image_size: int):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     dataset = LeRobotDataset.create(
-        repo_id=repo_id_for(task),
+        repo_id=repo_id_for(task.name),
         fps=FPS,
         features=dataset_features(image_size),
         root=root,
@@ -203,7 +203,7 @@ def open_dataset(root: Path, task: TaskSpec):
     """Reopen a finalized dataset to append episodes to it."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    dataset = LeRobotDataset(repo_id_for(task), root=root)
+    dataset = LeRobotDataset(repo_id_for(task.name), root=root)
     dataset.image_writer = PngWriter()
     return dataset
 
@@ -247,7 +247,11 @@ class Coverage:
 
 def coverage(root: Path, bins: int = 10) -> Coverage:
     """Direction counts over ``bins`` equal-width bins of y (the card's table and ``clipft info``)."""
-    samples = load_samples(root, ["y", "y_previous"])
+    return coverage_of(load_samples(root, ["y", "y_previous"]), bins)
+
+
+def coverage_of(samples: dict[str, np.ndarray], bins: int = 10) -> Coverage:
+    """``coverage`` of already loaded ``y`` and ``y_previous`` columns."""
     y = samples["y"].reshape(-1)
     towards = (y - samples["y_previous"].reshape(-1)) > 0
     if not len(y):
@@ -290,7 +294,7 @@ def write_card(root: Path, meta: DatasetMeta, total_frames: int, total_episodes:
     plt.close(figure)
 
     feature_rows = "\n".join(f"| `{key}` | {doc} |" for key, doc in FEATURE_DOCS.items())
-    spread = coverage(root)
+    spread = coverage_of(samples)
     coverage_rows = "\n".join(
         f"| {low:.3f} .. {high:.3f} | {towards_count} | {away_count} |"
         for low, high, towards_count, away_count in zip(
@@ -368,11 +372,11 @@ def summarise(root: Path) -> str:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     meta = DatasetMeta.read(root)
-    dataset = LeRobotDataset(f"clipft/metaworld-{meta.task}", root=root)
+    dataset = LeRobotDataset(repo_id_for(meta.task), root=root)
     samples = load_samples(root, ["y", "y_previous", "success"])
     y = samples["y"].reshape(-1)
-    towards = int(((samples["y"] - samples["y_previous"]).reshape(-1) > 0).sum())
-    spread = coverage(root)
+    spread = coverage_of(samples)
+    towards = spread.towards
     first = dataset[0]
     lines = [
         f"{root}: LeRobot {dataset.meta.info['codebase_version']} dataset '{dataset.repo_id}'",

@@ -32,8 +32,11 @@ class ClipScorer:
 
     needs_images = True
 
-    def __init__(self, model_config: ModelConfig, t1: str, t2: str, name: str | None = None, device: str = "cpu"):
-        self.model, _config, self.image_size, tokenizer = load_model(model_config)
+    def __init__(
+        self, model_config: ModelConfig, t1: str, t2: str, name: str | None = None, device: str = "cpu", loaded=None
+    ):
+        """``loaded``: the result of ``load_model(model_config)``, to score several tasks with one model."""
+        self.model, _config, self.image_size, tokenizer = loaded if loaded is not None else load_model(model_config)
         self.model.eval().to(device)
         self.device = device
         self.name = name or model_config.pretrained or model_config.architecture

@@ -31,14 +31,15 @@ def trial_variation(seed: int, trial: int) -> Variation:
     return Variation.for_episode(seed, trial)
 
 
-def build_scorer(config: ScorerConfig, task: TaskSpec):
+def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
+    """The scorer of one column for one task; ``loaded`` maps CLIP scorer names to their loaded models."""
     if config.kind == "goal":
         scorer = GoalScorer()
         scorer.name = config.name
         return scorer
     from clipft.control.clip_scorer import ClipScorer
 
-    return ClipScorer(config.model, task.t1, task.t2, name=config.name)
+    return ClipScorer(config.model, task.t1, task.t2, name=config.name, loaded=loaded[config.name])
 
 
 def _done_trials(path: Path) -> dict[tuple[str, str], set[int]]:
@@ -82,11 +83,10 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
     """Run every (task, scorer) trial of the suite, then write the tables and plots."""
     cfg.validate()
     tasks = resolve_tasks(cfg.tasks)
-    for scorer in cfg.scorers:  # load every model once up front: a bad checkpoint fails before any trial
-        if scorer.kind == "clip":
-            from clipft.models import load_model
+    from clipft.models import load_model
 
-            load_model(scorer.model)
+    # load every model once, up front: a bad checkpoint fails before any trial
+    loaded = {scorer.name: load_model(scorer.model) for scorer in cfg.scorers if scorer.kind == "clip"}
     check_text_accuracy_datasets(cfg.text_accuracy_datasets)
     output = prepare_output(cfg)
     episodes_path = output / EPISODES
@@ -107,7 +107,7 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
                 pending = [trial for trial in range(cfg.trials) if trial not in finished]
                 if not pending or stop:
                     continue
-                scorer = build_scorer(scorer_config, task)
+                scorer = build_scorer(scorer_config, task, loaded)
                 progress.set_postfix_str(f"{task.name} / {scorer_config.name}")
                 for start in range(0, len(pending), cfg.lockstep):
                     if stop:
@@ -151,7 +151,7 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
     progress.close()
     results = summarise(cfg, tasks, episodes_path)
     if cfg.text_accuracy_datasets and not stop:
-        results["text_accuracy"] = text_accuracy_table(cfg, tasks)
+        results["text_accuracy"] = text_accuracy_table(cfg, tasks, loaded)
     write_outputs(output, cfg, tasks, results, episodes_path)
     results["complete"] = not stop
     return results
@@ -204,11 +204,10 @@ def summarise(cfg: EvalConfig, tasks: list[TaskSpec], episodes_path: Path) -> di
     }
 
 
-def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec]) -> dict:
+def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) -> dict:
     """Paper Table 5: A over random pairs of held-out frames, per task and CLIP scorer."""
     import torch
 
-    from clipft.control.clip_scorer import ClipScorer
     from clipft.train.data import load_task_frames, sample_pairs
     from clipft.train.loss import text_accuracy
 
@@ -217,7 +216,7 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec]) -> dict:
         if scorer_config.kind != "clip":
             continue
         for task in tasks:
-            scorer = ClipScorer(scorer_config.model, task.t1, task.t2, name=scorer_config.name)
+            scorer = build_scorer(scorer_config, task, loaded)
             try:
                 frames = load_task_frames(cfg.text_accuracy_datasets, scorer.image_size, [task.name])[0]
             except ConfigError:
