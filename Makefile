@@ -29,8 +29,7 @@ $(STAMP): constraints.txt pyproject.toml
 	@touch $@
 
 demo: install
-	$(VENV)/bin/clipft collect --task drawer-open --samples 300 --output outputs/demo --resume
-	$(VENV)/bin/clipft info outputs/demo/drawer-open
+	$(VENV)/bin/clipft demo
 
 test: install
 	$(PY) -m pytest -q
@@ -41,6 +40,7 @@ test-fast: install
 bench: install
 	$(VENV)/bin/clipft bench collect
 	$(VENV)/bin/clipft bench train
+	$(VENV)/bin/clipft bench eval
 
 lint: install
 	$(VENV)/bin/ruff check clipft tests

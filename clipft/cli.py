@@ -17,6 +17,8 @@ USAGE = """usage: clipft <command> [CONFIG.yaml] [--flag value ...]
 CLIP feature-based randomized control: collect data, fine-tune CLIP, evaluate.
 
 commands:
+  demo      the whole pipeline on a small default: collect, train the tiny model, evaluate (~10 min)
+            e.g. clipft demo
   collect   roll out MetaWorld tasks into thresholded (image, -distance) LeRobot datasets
             e.g. clipft collect --task window-open --samples 4000
                  clipft collect datasets/metaworld-6task.yaml --workers 2
@@ -25,6 +27,8 @@ commands:
                  clipft train outputs/runs/tiny/config.yaml --resume
   eval      closed-loop success (paper Table 4) and text accuracy (Table 5) for several scorers
             e.g. clipft eval eval/paper-sim.yaml --trials=10
+  merge-eval  join the output folders of `clipft eval --shard i/N` runs into one evaluation
+            e.g. clipft merge-eval eval-0 eval-1 --output outputs/eval/paper-sim
   publish   upload a run's exported model (open_clip Hub folder and model card)
             e.g. clipft publish outputs/runs/tiny --repo-id ORG/clipft-tiny --dry-run
   merge     merge datasets of one task (from --shard runs or interrupted workers) into one
@@ -34,8 +38,9 @@ commands:
   info      summarise a collected dataset (loaded with plain lerobot)
             e.g. clipft info outputs/datasets/window-open
   bench     measure speed: collect (samples/s beside render-only and physics-only rates),
-            train (pairs/s beside the model-only forward+backward rate)
-            e.g. clipft bench collect; clipft bench train
+            train (pairs/s beside the model-only forward+backward rate),
+            eval (closed-loop control steps/s beside render+physics-only and encoder-only rates)
+            e.g. clipft bench collect; clipft bench train; clipft bench eval
 
 Run `clipft <command> --help` for the options of a command.
 """
@@ -138,6 +143,33 @@ def _eval(argv: list[str]) -> int:
     return 0
 
 
+def _demo(argv: list[str]) -> int:
+    if argv:
+        raise SystemExit("usage: clipft demo   (no options: it runs datasets/, recipes/ and eval/demo.yaml)")
+    from clipft.demo import run_demo
+
+    return run_demo(main)
+
+
+def _merge_eval(argv: list[str]) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="clipft merge-eval", description="Join the output folders of `clipft eval --shard i/N` runs of one suite."
+    )
+    parser.add_argument("shards", nargs="+", type=Path, help="the shards' eval output folders")
+    parser.add_argument("--output", type=Path, required=True, help="destination folder (new or empty)")
+    args = parser.parse_args(argv)
+    from clipft.eval.evaluate import merge_evaluations
+
+    results = merge_evaluations(args.shards, args.output)
+    print((args.output / "table.md").read_text())
+    if not results["complete"]:
+        print(f"note: {results['missing_trials']} trials of the suite are in none of the shards")
+    print(f"merged {len(args.shards)} shards into {args.output}")
+    return 0
+
+
 def _publish(argv: list[str]) -> int:
     import argparse
 
@@ -219,20 +251,22 @@ def _info(argv: list[str]) -> int:
 
 def _bench(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
-        print("usage: clipft bench {collect,train} [options]   (clipft bench collect --help)")
+        print("usage: clipft bench {collect,train,eval} [options]   (clipft bench collect --help)")
         return 0 if argv else 2
     from clipft import bench
 
-    benchmarks = {"collect": bench.bench_collect_main, "train": bench.bench_train_main}
+    benchmarks = {"collect": bench.bench_collect_main, "train": bench.bench_train_main, "eval": bench.bench_eval_main}
     if argv[0] not in benchmarks:
         raise SystemExit(f"error: unknown benchmark {argv[0]!r}; available: {', '.join(benchmarks)}")
     return benchmarks[argv[0]](argv[1:])
 
 
 COMMANDS: dict[str, Callable[[list[str]], int]] = {
+    "demo": _demo,
     "collect": _collect,
     "train": _train,
     "eval": _eval,
+    "merge-eval": _merge_eval,
     "publish": _publish,
     "merge": _merge,
     "push": _push,

@@ -14,7 +14,9 @@ data:
   - outputs/datasets/metaworld-6task/window-open
   validation_fraction: 0.1
   validation_pairs: 2000
-steps: 2000
+  augment_shift: 8
+  augment_brightness: 0.1
+steps: 3000
 pairs_per_step: 64
 learning_rate: 0.0005
 weight_decay: 0.1

@@ -2,6 +2,8 @@
 
 import math
 
+import pytest
+
 from clipft.bench import RateProbe, measure_train
 
 
@@ -15,3 +17,18 @@ def test_rate_probe_excludes_the_first_update():
     assert math.isnan(probe.steady_rate())
     probe.times, probe.counts = [10.0, 12.0, 14.0], [5, 4, 6]
     assert probe.steady_rate() == 2.5
+
+
+@pytest.mark.metaworld
+def test_eval_benchmark_reports_the_closed_loop_and_both_bounds():
+    from clipft.bench import measure_eval, protocol_control_steps
+
+    result = measure_eval("clipft-tiny-p16-112", "drawer-open", trials=2, steps=3)
+    for key in (
+        "render_physics_steps_per_s",
+        "encoder_only_images_per_s",
+        "control_steps_per_s",
+        "goal_oracle_steps_per_s",
+    ):
+        assert result[key] > 0, key
+    assert protocol_control_steps(100) == 100 * (4 * 1000 + 2 * 500)

@@ -150,3 +150,36 @@ def test_missing_gl_backend_names_the_fix_and_writes_nothing(tmp_path):
     assert result.returncode == 2
     assert "libegl1" in result.stderr and "MUJOCO_GL=egl" in result.stderr
     assert not output.exists()
+
+
+def test_every_eval_suite_parses_and_validates():
+    from clipft.eval.config import EvalConfig
+
+    suites = sorted((REPO / "eval").rglob("*.yaml"))
+    assert [path.name for path in suites] == ["demo.yaml", "paper-sim.yaml", "tiny-finetune.yaml"]
+    for suite in suites:
+        assert suite.read_text().splitlines()[0].startswith("# Run: "), suite
+        _parse_config(EvalConfig, [str(suite)]).validate()
+    with pytest.raises(ConfigError, match="i/N"):
+        _parse_config(EvalConfig, [str(REPO / "eval" / "paper-sim.yaml"), "--shard=2/2"]).validate()
+    demo = _parse_config(EvalConfig, [str(REPO / "eval" / "demo.yaml")])
+    assert [scorer.kind for scorer in demo.scorers] == ["goal", "none", "clip"]
+
+
+def test_demo_stages_are_valid_commands():
+    from clipft.collect.config import CollectConfig
+    from clipft.demo import STAGES, spec_folders
+    from clipft.eval.config import EvalConfig
+    from clipft.train.config import TrainConfig
+
+    folders = spec_folders()
+    classes = {"collect": CollectConfig, "train": TrainConfig, "eval": EvalConfig}
+    seen = []
+    for _title, template in STAGES:
+        command, *argv = [part.format(**folders) for part in template]
+        config = _parse_config(classes[command], argv)
+        assert config.resume, "every demo stage resumes, so a second `make demo` continues or reprints"
+        seen.append(command)
+    assert seen == ["collect", "collect", "train", "eval"]
+    train = _parse_config(TrainConfig, [f"{folders['recipes']}/demo.yaml"])
+    assert train.data.datasets == ["outputs/demo/drawer-open"]

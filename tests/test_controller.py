@@ -120,3 +120,29 @@ def test_signal_gain_scales_the_scorer_term_only():
     approach = -((0.1 - 0.01) ** 2 - 0.1**2) / 0.01
     assert gradient(0.0) == pytest.approx(approach)
     assert gradient(1.0) == pytest.approx(approach + 0.001 / 0.01)
+
+
+def test_signal_radius_keeps_the_scorer_term_for_trials_near_the_object_only():
+    config = ControllerConfig(approach=False, signal_radius=0.05)
+    control = RandomizedController(config, trials=2, rng=np.random.default_rng(0))
+    obj = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    start = np.array([[0.03, 0.0, 0.0], [0.2, 0.0, 0.0]])  # trial 0 near the handle, trial 1 far
+    control.reset(start, obj)
+    control.step(np.zeros(2), start, obj)
+    moved = start + 0.01
+    control.step(np.array([0.002, 0.002]), moved, obj)
+    np.testing.assert_allclose(control.last_dv[0], [0.2, 0.2, 0.1])  # 0.002 / 0.01, z clipped to 0.1
+    np.testing.assert_allclose(control.last_dv[1], [0.0, 0.0, 0.0])
+
+
+def test_one_generator_per_trial_makes_random_moves_independent_of_the_batch():
+    def first_moves(trials, rngs):
+        control = RandomizedController(ControllerConfig(approach=False), trials=trials, rng=rngs)
+        control.reset(np.zeros((trials, 3)), np.zeros((trials, 3)))
+        return control.step(np.zeros(trials), np.zeros((trials, 3)), np.zeros((trials, 3)))
+
+    alone = first_moves(1, [np.random.default_rng(7)])
+    together = first_moves(2, [np.random.default_rng(3), np.random.default_rng(7)])
+    np.testing.assert_array_equal(alone[0], together[1])
+    with pytest.raises(ValueError, match="one per trial"):
+        first_moves(2, [np.random.default_rng(0)])

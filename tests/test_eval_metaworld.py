@@ -127,3 +127,49 @@ def test_bad_suites_fail_before_any_trial(tmp_path, heldout):
         evaluate(suite(tmp_path / "c", text_accuracy_datasets=[str(stripped)]), progress_factory=Progress())
     for name in ("a", "b", "c"):
         assert not (tmp_path / name / "episodes.jsonl").exists()
+
+
+def _records(folder):
+    lines = (folder / "episodes.jsonl").read_text().splitlines()
+    return sorted((json.loads(line) for line in lines), key=lambda row: (row["task"], row["scorer"], row["trial"]))
+
+
+def test_shards_and_workers_give_the_records_of_one_run(tmp_path):
+    from clipft.eval.evaluate import merge_evaluations
+
+    scorers = [ScorerConfig(), ScorerConfig(name="No signal", kind="none")]
+    whole = evaluate(suite(tmp_path / "whole", scorers=scorers, trials=4), progress_factory=Progress())
+    for index in range(2):
+        evaluate(
+            suite(tmp_path / f"s{index}", scorers=scorers, trials=4, shard=f"{index}/2"), progress_factory=Progress()
+        )
+    assert [row["trial"] for row in _records(tmp_path / "s1")] == [1, 3, 1, 3]
+    merged = merge_evaluations([tmp_path / "s0", tmp_path / "s1"], tmp_path / "merged")
+    assert merged["complete"] and merged["success"] == whole["success"]
+    assert _records(tmp_path / "merged") == _records(tmp_path / "whole")
+    parallel = evaluate(suite(tmp_path / "parallel", scorers=scorers, trials=4, workers=2), progress_factory=Progress())
+    assert parallel["success"] == whole["success"]
+    assert _records(tmp_path / "parallel") == _records(tmp_path / "whole")
+    assert not (tmp_path / "parallel" / ".workers").exists()
+    assert "No signal" in (tmp_path / "whole" / "table.md").read_text()
+    with pytest.raises(ConfigError, match="another suite"):
+        evaluate(suite(tmp_path / "other", scorers=scorers, trials=4, seed=5, shard="1/2"), progress_factory=Progress())
+        merge_evaluations([tmp_path / "s0", tmp_path / "other"], tmp_path / "bad")
+
+
+def test_gif_of_trial_zero_and_a_killed_workers_records_are_kept(tmp_path):
+    from PIL import Image
+
+    config = suite(tmp_path / "run", scorers=[ScorerConfig()], trials=2, gif=True, gif_every=10)
+    evaluate(config, progress_factory=Progress())
+    gif = Image.open(tmp_path / "run" / "gif_window-close_Goal.gif")
+    assert gif.n_frames == 4  # reset, steps 10, 20, 30
+    # records of a killed parallel run (one cut mid-line) are folded in on --resume
+    records = (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()
+    (tmp_path / "run" / "episodes.jsonl").write_text(records[0] + "\n")
+    workers = tmp_path / "run" / ".workers"
+    workers.mkdir()
+    (workers / "worker-1.jsonl").write_text(records[1] + "\n" + records[1][:20])
+    config.resume, config.gif = True, False
+    resumed = evaluate(config, progress_factory=Progress())
+    assert resumed["complete"] and (tmp_path / "run" / "episodes.jsonl").read_text().splitlines() == records

@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def test_every_recipe_parses_and_validates():
     recipes = sorted((REPO / "recipes").rglob("*.yaml"))
-    assert [path.name for path in recipes] == ["multitask.yaml", "smoke.yaml", "tiny-multitask.yaml"]
+    assert [path.name for path in recipes] == ["demo.yaml", "multitask.yaml", "smoke.yaml", "tiny-multitask.yaml"]
     for recipe in recipes:
         assert recipe.read_text().splitlines()[0].startswith("# Run: "), recipe
         config = _parse_config(TrainConfig, [str(recipe)])

@@ -96,3 +96,27 @@ def test_pairs_are_distinct_frames_of_one_task_and_respect_the_margin():
     for t, a, b in zip(task_index.tolist(), first.tolist(), second.tolist(), strict=True):
         assert a < len(tasks[t]) and b < len(tasks[t])
         assert abs(float(tasks[t].y[a] - tasks[t].y[b])) >= 0.01
+
+
+def test_augmentation_moves_both_images_of_a_pair_alike():
+    from clipft.train.trainer import augment_pairs
+
+    generator = torch.Generator().manual_seed(0)
+    base = torch.arange(3 * 8 * 8, dtype=torch.int64).view(1, 3, 8, 8).remainder(200).to(torch.uint8)
+    images = base.repeat(8, 1, 1, 1)  # 4 pairs of identical images
+    images[4:] += 10  # second images: the same picture, brighter by a constant
+    out = augment_pairs(images, generator, shift=2, brightness=0.0)
+    padded = torch.nn.functional.pad(base.float(), (2, 2, 2, 2), mode="replicate")[0].to(torch.uint8)
+    crops = {(dy, dx): padded[:, dy : dy + 8, dx : dx + 8] for dy in range(5) for dx in range(5)}
+    offsets = []
+    for row in range(4):
+        match = [key for key, crop in crops.items() if torch.equal(out[row], crop)]
+        assert len(match) == 1, "each image is the picture shifted by one offset within +-2 pixels"
+        offsets.append(match[0])
+        assert torch.equal(out[4 + row], crops[match[0]] + 10), "the pair's second image got the same shift"
+    assert len(set(offsets)) > 1, "offsets are random across pairs"
+    flat = torch.full((4, 3, 8, 8), 100, dtype=torch.uint8)
+    out = augment_pairs(flat, generator, shift=0, brightness=0.2)
+    assert torch.equal(out[:2], out[2:]), "one brightness factor per pair"
+    assert 80 <= out.min() and out.max() <= 120
+    assert torch.equal(augment_pairs(flat, generator, 0, 0.0), flat)

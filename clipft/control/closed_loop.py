@@ -14,6 +14,22 @@ import numpy as np
 from clipft.control.controller import ControllerConfig, RandomizedController, goal_signal
 
 
+class NullScorer:
+    """No signal (zero numerator): the approach term, stuck escape and random moves alone.
+
+    The ablation column that shows how much of a success rate the scorer's signal earns.
+    """
+
+    name = "No signal"
+    needs_images = False
+
+    def reset(self, observation) -> None:
+        pass
+
+    def signal(self, observation) -> np.ndarray:
+        return np.zeros(len(observation.robot))
+
+
 class GoalScorer:
     """The paper's Goal oracle: -(|r_i - x_i,o[t]|^2 - |r_i - x_i,o[t-1]|^2) per axis."""
 
@@ -41,6 +57,8 @@ class TrialRecords:
     """(K,) within tolerance at the last step."""
     metaworld_success_any: np.ndarray
     metaworld_success_final: np.ndarray
+    frames: list[np.ndarray] | None = None
+    """Camera images of the ``frames_of`` trial, when asked for."""
 
 
 def run_trials(
@@ -50,17 +68,24 @@ def run_trials(
     steps: int,
     tolerance: float,
     config: ControllerConfig,
-    rng: np.random.Generator,
+    rng,
     stop=None,
+    frames_of: int | None = None,
+    frame_every: int = 5,
 ) -> TrialRecords | None:
-    """Run ``len(variations)`` trials of ``steps`` control steps in lockstep (None if ``stop`` was raised)."""
+    """Run ``len(variations)`` trials of ``steps`` control steps in lockstep (None if ``stop`` was raised).
+
+    ``rng``: one Generator or one per trial (see ``RandomizedController``). ``frames_of``: the
+    row of a trial whose camera image is kept every ``frame_every`` steps (``TrialRecords.frames``).
+    """
     observation = world.reset(variations)
     scorer.reset(observation)
     controller = RandomizedController(config, world.trials, rng)
     controller.reset(observation.robot, observation.object)
     distances = [observation.success_distance]
     metaworld_any = np.zeros(world.trials, dtype=bool)
-    for _ in range(steps):
+    frames = [world.snapshot(frames_of)] if frames_of is not None else None
+    for step in range(1, steps + 1):
         if stop:
             return None
         command = controller.step(scorer.signal(observation), observation.robot, observation.object)
@@ -68,6 +93,8 @@ def run_trials(
         observation = world.observe()
         distances.append(observation.success_distance)
         metaworld_any |= observation.metaworld_success
+        if frames is not None and (step % frame_every == 0 or step == steps):
+            frames.append(world.snapshot(frames_of))
     distance = np.stack(distances, axis=1)
     return TrialRecords(
         distance=distance,
@@ -75,4 +102,5 @@ def run_trials(
         success_final=distance[:, -1] <= tolerance,
         metaworld_success_any=metaworld_any,
         metaworld_success_final=observation.metaworld_success,
+        frames=frames,
     )

@@ -40,6 +40,10 @@ class ControllerConfig:
     """lambda_i: per-axis clip of dV (paper: [1.0, 1.0, 0.1])."""
     signal_gain: float = 1.0
     """Multiplies the scorer's signal before dV (1: the paper; 0: approach and random moves only, an ablation)."""
+    signal_radius: float = 0.0
+    """Use the scorer's signal only while the end effector is within this distance (m) of the
+    object; farther away the approach term alone steers (0: always, the paper). Not the paper's:
+    a scorer that reads the arm's own motion as task progress misleads the search before contact."""
     approach: bool = True
     """Add the term that pulls the end effector to the object (eq. grad2)."""
     stuck_escape: bool = True
@@ -68,6 +72,8 @@ class ControllerConfig:
             raise ValueError(f"controller limits must be three positive numbers, got {self.limits}")
         if self.stuck_window < 1:
             raise ValueError("controller stuck_window must be >= 1")
+        if self.signal_radius < 0:
+            raise ValueError(f"controller signal_radius must be >= 0 (0: off), got {self.signal_radius}")
 
 
 def divide_by_displacement(numerator: np.ndarray, displacement: np.ndarray, minimum: float) -> np.ndarray:
@@ -89,11 +95,15 @@ def goal_signal(target: np.ndarray, object_now: np.ndarray, object_before: np.nd
 class RandomizedController:
     """K trials of the randomized controller in lockstep (arrays of shape (K, 3))."""
 
-    def __init__(self, config: ControllerConfig, trials: int, rng: np.random.Generator):
+    def __init__(self, config: ControllerConfig, trials: int, rng):
+        """``rng``: one numpy Generator for all trials, or one per trial (then a trial's random
+        moves do not depend on which other trials share its lockstep batch)."""
         config.validate()
         self.config = config
         self.trials = trials
         self.rng = rng
+        if not isinstance(rng, np.random.Generator) and len(rng) != trials:
+            raise ValueError(f"rng: one Generator or one per trial ({trials}), got {len(rng)}")
         self.limits = np.asarray(config.limits, dtype=np.float64)
 
     def reset(self, robot: np.ndarray, obj: np.ndarray) -> None:
@@ -144,13 +154,19 @@ class RandomizedController:
         if signal.ndim == 1:
             signal = signal[:, None]
         signal = config.signal_gain * signal
+        if config.signal_radius > 0:
+            near = np.linalg.norm(robot - obj, axis=1) <= config.signal_radius
+            signal = signal * near[:, None]
         self.robot_history.append(robot.copy())
         self.step_index += 1
         dv = self.gradient(signal, robot, obj)
         self.last_dv = dv
         random_step = config.random_moves and self.step_index % 2 == 1
         if random_step:
-            command = config.c * self.rng.choice([-1.0, 1.0], size=(self.trials, 3))
+            if isinstance(self.rng, np.random.Generator):
+                command = config.c * self.rng.choice([-1.0, 1.0], size=(self.trials, 3))
+            else:
+                command = config.c * np.stack([rng.choice([-1.0, 1.0], size=3) for rng in self.rng])
         elif config.rmsprop:
             self.v = config.beta * self.v + (1 - config.beta) * dv**2
             command = config.alpha * dv / (np.sqrt(self.v) + config.epsilon)

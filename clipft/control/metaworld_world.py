@@ -52,6 +52,7 @@ class MetaWorldWorld:
         ]
         self._observations = [None] * trials
         self._success = np.zeros(trials, dtype=bool)
+        self._images: np.ndarray | None = None
 
     @property
     def trials(self) -> int:
@@ -69,7 +70,7 @@ class MetaWorldWorld:
             robot=np.stack([observation.robot_position for observation in observations]),
             object=np.stack([observation.object_position for observation in observations]),
             target=np.stack([observation.target_position for observation in observations]),
-            images=np.stack([scene.render() for scene in self.scenes]) if self.render else None,
+            images=self._render_all() if self.render else None,
             success_distance=np.array(
                 [
                     scene.success_distance(observation)
@@ -79,7 +80,18 @@ class MetaWorldWorld:
             metaworld_success=self._success.copy(),
         )
 
+    def _render_all(self) -> np.ndarray:
+        self._images = np.stack([scene.render() for scene in self.scenes])
+        return self._images
+
+    def snapshot(self, row: int) -> np.ndarray:
+        """The current camera image of one trial (the scored image when the world renders)."""
+        if self.render and self._images is not None:
+            return self._images[row]
+        return self.scenes[row].render()
+
     def act(self, commands: np.ndarray) -> None:
+        self._images = None
         for number, (scene, command) in enumerate(zip(self.scenes, commands, strict=True)):
             action = np.append(np.clip(command, -1.0, 1.0), 1.0)
             self._observations[number], info = scene.step(action)

@@ -17,8 +17,9 @@ class ScorerConfig:
 
     name: str = "Goal"
     """Column title, e.g. Goal, ViT-B/32, tiny (finetune)."""
-    kind: Literal["goal", "clip"] = "goal"
-    """goal: the paper's Goal oracle (knows the target); clip: an open_clip model scoring images."""
+    kind: Literal["goal", "clip", "none"] = "goal"
+    """goal: the paper's Goal oracle (knows the target); clip: an open_clip model scoring images;
+    none: no signal at all (the approach term, stuck escape and random moves alone: an ablation)."""
     model: ModelConfig = field(default_factory=ModelConfig)
     """For kind clip: the model (e.g. pretrained: local-dir:outputs/runs/tiny-multitask/export)."""
 
@@ -56,6 +57,18 @@ class EvalConfig:
     """Run folder: results.json, table.md, CSV, episodes.jsonl, config.yaml, plots."""
     resume: bool = False
     """Keep finished trials of an interrupted run in ``output`` and run the rest."""
+    workers: int = 1
+    """Processes running trials in parallel (lockstep batches are dealt out to them)."""
+    shard: str = "0/1"
+    """Run only trials k with k mod N == i (i/N), e.g. one shard per machine; join the shards' output
+    folders with clipft merge-eval."""
+    threads: int = 0
+    """torch intra-op threads of the CLIP scorers (0: torch's default; each --workers process uses 1).
+    On a machine shared with other jobs, 1 avoids oversubscribed cores."""
+    gif: bool = False
+    """Also save a GIF of trial 0 of every task and scorer (gif_<task>_<scorer>.gif)."""
+    gif_every: int = 5
+    """Control steps between GIF frames."""
 
     def validate(self) -> None:
         resolve_tasks(self.tasks)
@@ -69,4 +82,24 @@ class EvalConfig:
         for scorer in self.scorers:
             if scorer.kind == "clip":
                 scorer.model.validate()
+        if self.threads < 0:
+            raise ConfigError(f"threads must be >= 0, got {self.threads}")
+        if self.workers < 1 or self.gif_every < 1:
+            raise ConfigError(f"workers and gif_every must be >= 1, got {self.workers} and {self.gif_every}")
+        self.shard_index_and_count()
         self.controller.validate()
+
+    def shard_index_and_count(self) -> tuple[int, int]:
+        try:
+            index_text, count_text = self.shard.split("/")
+            index, count = int(index_text), int(count_text)
+        except ValueError:
+            raise ConfigError(f"--shard must look like i/N with integers (e.g. 0/2), got {self.shard!r}") from None
+        if count < 1 or not 0 <= index < count:
+            raise ConfigError(f"--shard i/N needs N >= 1 and 0 <= i < N, got {self.shard!r}")
+        return index, count
+
+    def shard_trials(self) -> list[int]:
+        """The trial numbers this shard runs."""
+        index, count = self.shard_index_and_count()
+        return [trial for trial in range(self.trials) if trial % count == index]

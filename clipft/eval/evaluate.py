@@ -12,19 +12,23 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
+import shutil
 import zlib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from clipft.collect.config import ConfigError
-from clipft.control.closed_loop import GoalScorer, run_trials
+from clipft.control.closed_loop import GoalScorer, NullScorer, run_trials
 from clipft.eval.config import EvalConfig, ScorerConfig
 from clipft.interrupt import StopRequest
 from clipft.sim.metaworld_scene import Variation
 from clipft.tasks import TaskSpec, resolve_tasks
 
 EPISODES = "episodes.jsonl"
+WORKERS = ".workers"
 
 
 def trial_variation(seed: int, trial: int) -> Variation:
@@ -33,8 +37,8 @@ def trial_variation(seed: int, trial: int) -> Variation:
 
 def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
     """The scorer of one column for one task; ``loaded`` maps CLIP scorer names to their loaded models."""
-    if config.kind == "goal":
-        scorer = GoalScorer()
+    if config.kind in ("goal", "none"):
+        scorer = GoalScorer() if config.kind == "goal" else NullScorer()
         scorer.name = config.name
         return scorer
     from clipft.control.clip_scorer import ClipScorer
@@ -79,10 +83,201 @@ def prepare_output(cfg: EvalConfig) -> Path:
     return output
 
 
+@dataclass(frozen=True)
+class TrialBatch:
+    """Trials of one task and scorer that run in lockstep (one world, one batched forward per step)."""
+
+    task: str
+    scorer: str
+    trials: tuple[int, ...]
+
+
+def plan_batches(cfg: EvalConfig, tasks: list[TaskSpec], done: dict) -> list[TrialBatch]:
+    """This shard's unfinished trials, in lockstep batches, task by task and scorer by scorer."""
+    wanted = cfg.shard_trials()
+    batches = []
+    for task in tasks:
+        for scorer in cfg.scorers:
+            finished = done.get((task.name, scorer.name), set())
+            pending = [trial for trial in wanted if trial not in finished]
+            for start in range(0, len(pending), cfg.lockstep):
+                batches.append(TrialBatch(task.name, scorer.name, tuple(pending[start : start + cfg.lockstep])))
+    return batches
+
+
+def trial_rngs(seed: int, task: str, scorer: str, trials) -> list[np.random.Generator]:
+    """One generator per trial: a trial's random moves do not depend on its batch, shard or worker."""
+    key = zlib.crc32(f"{task}/{scorer}".encode())
+    return [np.random.default_rng([seed, key, trial]) for trial in trials]
+
+
+def gif_path(output: Path, task: str, scorer: str) -> Path:
+    return output / f"gif_{task}_{re.sub(r'[^A-Za-z0-9._-]+', '_', scorer)}.gif"
+
+
+def save_gif(path: Path, frames: list[np.ndarray], frame_ms: int = 100) -> None:
+    from PIL import Image
+
+    images = [Image.fromarray(frame) for frame in frames]
+    partial = path.with_name(path.name + ".partial")
+    images[0].save(partial, format="GIF", save_all=True, append_images=images[1:], duration=frame_ms, loop=0)
+    partial.replace(path)
+
+
+def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episodes_path: Path, stop, on_done) -> None:
+    """Run the batches, appending one record per finished trial to ``episodes_path``."""
+    from clipft.control.metaworld_world import MetaWorldWorld
+
+    tasks = {task.name: task for task in resolve_tasks(cfg.tasks)}
+    scorer_configs = {scorer.name: scorer for scorer in cfg.scorers}
+    scorers: dict = {}
+    for batch in batches:
+        if stop:
+            return
+        task = tasks[batch.task]
+        key = (batch.task, batch.scorer)
+        if key not in scorers:
+            scorers[key] = build_scorer(scorer_configs[batch.scorer], task, loaded)
+        scorer = scorers[key]
+        steps = cfg.steps or task.episode_steps
+        gif_row = batch.trials.index(0) if cfg.gif and 0 in batch.trials else None
+        world = MetaWorldWorld(
+            task,
+            len(batch.trials),
+            camera=cfg.camera,
+            image_size=cfg.image_size,
+            render=scorer.needs_images,
+            steps=steps,
+        )
+        try:
+            records = run_trials(
+                world,
+                scorer,
+                [trial_variation(cfg.seed, trial) for trial in batch.trials],
+                steps,
+                task.success_distance,
+                cfg.controller,
+                trial_rngs(cfg.seed, batch.task, batch.scorer, batch.trials),
+                stop,
+                frames_of=gif_row,
+                frame_every=cfg.gif_every,
+            )
+        finally:
+            world.close()
+        if records is None:  # stopped mid-batch: its trials are not kept
+            return
+        if records.frames:
+            save_gif(gif_path(Path(cfg.output), batch.task, batch.scorer), records.frames)
+        with episodes_path.open("a") as stream:
+            for row, trial in enumerate(batch.trials):
+                stream.write(
+                    json.dumps(_episode_record(task, batch.scorer, trial, cfg.seed, steps, records, row)) + "\n"
+                )
+        on_done(len(batch.trials))
+
+
+def _worker_main(cfg: EvalConfig, batches: list[TrialBatch], worker: int, event, queue) -> None:
+    """Entry point of one evaluation process: runs its batches into OUTPUT/.workers/worker-<w>.jsonl."""
+    import logging
+    import signal
+
+    logging.basicConfig(level=logging.WARNING)
+    signal.signal(signal.SIGINT, lambda *_: event.set())  # the parent decides when to stop
+    signal.signal(signal.SIGTERM, lambda *_: event.set())
+    import torch
+
+    torch.set_num_threads(1)  # the processes share the cores
+    from clipft.models import load_model
+
+    used = {batch.scorer for batch in batches}
+    loaded = {
+        scorer.name: load_model(scorer.model) for scorer in cfg.scorers if scorer.kind == "clip" and scorer.name in used
+    }
+    folder = Path(cfg.output) / WORKERS
+    run_batches(cfg, batches, loaded, folder / f"worker-{worker}.jsonl", StopRequest(event), queue.put)
+
+
+def _drain(queue, progress) -> None:
+    while True:
+        try:
+            progress.update(queue.get_nowait())
+        except Exception:  # queue.Empty
+            return
+
+
+def _run_parallel(cfg: EvalConfig, batches: list[TrialBatch], episodes_path: Path, stop: StopRequest, progress) -> None:
+    """Deal the batches out to ``cfg.workers`` processes; fold their records into ``episodes_path``."""
+    import multiprocessing
+    import time
+
+    folder = Path(cfg.output) / WORKERS
+    folder.mkdir(exist_ok=True)
+    context = multiprocessing.get_context("spawn")  # EGL contexts and MuJoCo do not survive fork
+    queue = context.Queue()
+    processes = []
+    for worker in range(cfg.workers):
+        share = batches[worker :: cfg.workers]
+        if share:
+            process = context.Process(target=_worker_main, args=(cfg, share, worker, stop.event, queue))
+            process.start()
+            processes.append(process)
+    try:
+        while any(process.is_alive() for process in processes):
+            _drain(queue, progress)
+            time.sleep(0.1)
+    finally:
+        for process in processes:
+            process.join()
+        _drain(queue, progress)
+        absorb_worker_records(Path(cfg.output), episodes_path)
+    failed = [process.exitcode for process in processes if process.exitcode != 0]
+    if failed:
+        raise RuntimeError(
+            f"{len(failed)} evaluation worker(s) failed (exit codes {failed}); their finished trials were kept in {cfg.output}"
+        )
+
+
+def repair_records(path: Path) -> None:
+    """Drop a last line cut short by a killed process, so new records start on a fresh line."""
+    if not path.is_file():
+        return
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        path.write_bytes(data[: data.rfind(b"\n") + 1])
+
+
+def absorb_worker_records(output: Path, episodes_path: Path) -> None:
+    """Append the workers' finished trials (of this or an interrupted run) to ``episodes_path``."""
+    folder = output / WORKERS
+    if not folder.exists():
+        return
+    repair_records(episodes_path)
+    done = _done_trials(episodes_path)
+    lines = []
+    for path in sorted(folder.glob("worker-*.jsonl")):
+        repair_records(path)
+        for line in path.read_text().splitlines():
+            if not line.strip():
+                continue
+            record = json.loads(line)
+            finished = done.setdefault((record["task"], record["scorer"]), set())
+            if record["trial"] not in finished:
+                finished.add(record["trial"])
+                lines.append(line)
+    if lines:
+        with episodes_path.open("a") as stream:
+            stream.write("\n".join(lines) + "\n")
+    shutil.rmtree(folder)
+
+
 def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
-    """Run every (task, scorer) trial of the suite, then write the tables and plots."""
+    """Run every (task, scorer) trial of the suite (this shard's), then write the tables and plots."""
     cfg.validate()
     tasks = resolve_tasks(cfg.tasks)
+    if cfg.threads:
+        import torch
+
+        torch.set_num_threads(cfg.threads)
     from clipft.models import load_model
 
     # load every model once, up front: a bad checkpoint fails before any trial
@@ -90,70 +285,90 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
     check_text_accuracy_datasets(cfg.text_accuracy_datasets)
     output = prepare_output(cfg)
     episodes_path = output / EPISODES
+    absorb_worker_records(output, episodes_path)  # left by a killed parallel run
+    repair_records(episodes_path)
     done = _done_trials(episodes_path)
+    batches = plan_batches(cfg, tasks, done)
 
     from tqdm import tqdm
 
-    from clipft.control.metaworld_world import MetaWorldWorld
+    total = len(tasks) * len(cfg.scorers) * len(cfg.shard_trials())
+    progress = (progress_factory or tqdm)(
+        total=total, initial=total - sum(len(b.trials) for b in batches), unit="trial", desc="eval"
+    )
+    parallel = cfg.workers > 1 and len(batches) > 1
+    event = None
+    if parallel:
+        import multiprocessing
 
-    total = len(tasks) * len(cfg.scorers) * cfg.trials
-    already = sum(len(trials) for trials in done.values())
-    progress = (progress_factory or tqdm)(total=total, initial=already, unit="trial", desc="eval")
-    with StopRequest() as stop:
-        for task in tasks:
-            steps = cfg.steps or task.episode_steps
-            for scorer_config in cfg.scorers:
-                finished = done.get((task.name, scorer_config.name), set())
-                pending = [trial for trial in range(cfg.trials) if trial not in finished]
-                if not pending or stop:
-                    continue
-                scorer = build_scorer(scorer_config, task, loaded)
-                progress.set_postfix_str(f"{task.name} / {scorer_config.name}")
-                for start in range(0, len(pending), cfg.lockstep):
-                    if stop:
-                        break
-                    chunk = pending[start : start + cfg.lockstep]
-                    world = MetaWorldWorld(
-                        task,
-                        len(chunk),
-                        camera=cfg.camera,
-                        image_size=cfg.image_size,
-                        render=scorer.needs_images,
-                        steps=steps,
-                    )
-                    rng = np.random.default_rng(
-                        [cfg.seed, zlib.crc32(f"{task.name}/{scorer_config.name}".encode()), chunk[0]]
-                    )
-                    try:
-                        records = run_trials(
-                            world,
-                            scorer,
-                            [trial_variation(cfg.seed, trial) for trial in chunk],
-                            steps,
-                            task.success_distance,
-                            cfg.controller,
-                            rng,
-                            stop,
-                        )
-                    finally:
-                        world.close()
-                    if records is None:  # stopped mid-chunk: its trials are not kept
-                        break
-                    with episodes_path.open("a") as stream:
-                        for row, trial in enumerate(chunk):
-                            stream.write(
-                                json.dumps(
-                                    _episode_record(task, scorer_config.name, trial, cfg.seed, steps, records, row)
-                                )
-                                + "\n"
-                            )
-                    progress.update(len(chunk))
+        event = multiprocessing.get_context("spawn").Event()
+    with StopRequest(event) as stop:
+        if parallel:
+            _run_parallel(cfg, batches, episodes_path, stop, progress)
+        else:
+            run_batches(cfg, batches, loaded, episodes_path, stop, progress.update)
     progress.close()
     results = summarise(cfg, tasks, episodes_path)
-    if cfg.text_accuracy_datasets and not stop:
+    if cfg.text_accuracy_datasets and not stop and cfg.shard_index_and_count()[0] == 0:
         results["text_accuracy"] = text_accuracy_table(cfg, tasks, loaded)
     write_outputs(output, cfg, tasks, results, episodes_path)
     results["complete"] = not stop
+    return results
+
+
+def merge_evaluations(shards: list[Path], output: Path) -> dict:
+    """Join the output folders of ``--shard i/N`` runs of one suite into one evaluation at ``output``."""
+    import draccus
+
+    if not shards:
+        raise ConfigError("merge-eval: give the shards' output folders")
+    if output.exists() and any(output.iterdir()):
+        raise ConfigError(f"{output} already exists and is not empty; merge into a new folder")
+    configs = []
+    for shard in shards:
+        path = shard / "config.yaml"
+        if not path.is_file():
+            raise ConfigError(f"{shard}: no config.yaml, so not a clipft eval output folder")
+        configs.append(draccus.parse(EvalConfig, config_path=str(path), args=[]))
+
+    def suite(cfg: EvalConfig) -> dict:
+        return dataclasses.asdict(dataclasses.replace(cfg, output="", shard="0/1", workers=1, resume=False, gif=False))
+
+    for shard, cfg in zip(shards[1:], configs[1:], strict=True):
+        if suite(cfg) != suite(configs[0]):
+            raise ConfigError(f"{shard} was run with another suite than {shards[0]}; only shards of one suite merge")
+    cfg = dataclasses.replace(configs[0], output=str(output), shard="0/1", workers=1, resume=False)
+    tasks = resolve_tasks(cfg.tasks)
+    output.mkdir(parents=True, exist_ok=True)
+    prepare_output(dataclasses.replace(cfg, resume=True))
+    episodes_path = output / EPISODES
+    seen: set = set()
+    lines = []
+    text_accuracy: dict = {}
+    for shard in shards:
+        absorb_worker_records(shard, shard / EPISODES)
+        repair_records(shard / EPISODES)
+        if (shard / EPISODES).is_file():
+            for line in (shard / EPISODES).read_text().splitlines():
+                if line.strip():
+                    record = json.loads(line)
+                    key = (record["task"], record["scorer"], record["trial"])
+                    if key not in seen:
+                        seen.add(key)
+                        lines.append(line)
+        results_path = shard / "results.json"
+        if results_path.is_file():
+            text_accuracy = json.loads(results_path.read_text()).get("text_accuracy") or text_accuracy
+        for gif in shard.glob("gif_*.gif"):
+            shutil.copy2(gif, output / gif.name)
+    episodes_path.write_text("".join(line + "\n" for line in lines))
+    results = summarise(cfg, tasks, episodes_path)
+    if text_accuracy:
+        results["text_accuracy"] = text_accuracy
+    write_outputs(output, cfg, tasks, results, episodes_path)
+    expected = len(tasks) * len(cfg.scorers) * cfg.trials
+    results["complete"] = len(seen) == expected
+    results["missing_trials"] = expected - len(seen)
     return results
 
 

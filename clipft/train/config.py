@@ -25,6 +25,13 @@ class DataConfig:
     """Also contrast each feature difference with the texts of every task in the batch (not the paper's loss)."""
     validation_pairs: int = 2000
     """Random validation image pairs per task for the text accuracy A (paper: 2,000)."""
+    augment_shift: int = 0
+    """Training augmentation (not the paper's): shift both images of a pair by the same random
+    offset of up to this many pixels per axis (edge pixels repeat); 0 turns it off. The camera
+    is fixed during control, so one offset per pair keeps the pair's difference a pure motion."""
+    augment_brightness: float = 0.0
+    """Training augmentation (not the paper's): scale both images of a pair by the same random
+    factor in [1 - b, 1 + b]; 0 turns it off."""
 
     def validate(self) -> None:
         if not self.datasets:
@@ -35,6 +42,10 @@ class DataConfig:
             raise ConfigError(f"data.pair_margin must be >= 0, got {self.pair_margin}")
         if self.validation_pairs < 1:
             raise ConfigError(f"data.validation_pairs must be >= 1, got {self.validation_pairs}")
+        if self.augment_shift < 0:
+            raise ConfigError(f"data.augment_shift must be >= 0 pixels, got {self.augment_shift}")
+        if not 0 <= self.augment_brightness < 1:
+            raise ConfigError(f"data.augment_brightness must be in [0, 1), got {self.augment_brightness}")
 
 
 @dataclass

@@ -144,7 +144,39 @@ class PairBatch:
     task_index: torch.Tensor
 
 
-def draw_batch(tasks: list[TaskFrames], count: int, generator: torch.Generator, margin: float, mean, std) -> PairBatch:
+def augment_pairs(images: torch.Tensor, generator: torch.Generator, shift: int, brightness: float) -> torch.Tensor:
+    """The same random shift and brightness for both images of each pair (uint8 (2B, 3, S, S) in and out).
+
+    Rows ``i`` and ``B + i`` are a pair. A shift moves the picture by (dy, dx) pixels, repeating
+    the edge pixels into the uncovered border; a brightness factor scales the pixel values.
+    """
+    count = len(images) // 2
+    out = images
+    if shift > 0:
+        size = images.shape[-1]
+        padded = torch.nn.functional.pad(images.float(), (shift, shift, shift, shift), mode="replicate").to(torch.uint8)
+        offsets = torch.randint(0, 2 * shift + 1, (count, 2), generator=generator)
+        out = torch.empty_like(images)
+        for row, (dy, dx) in enumerate(offsets.tolist()):
+            for index in (row, count + row):
+                out[index] = padded[index, :, dy : dy + size, dx : dx + size]
+    if brightness > 0:
+        factors = 1 + brightness * (2 * torch.rand(count, generator=generator) - 1)
+        factors = torch.cat([factors, factors]).view(-1, 1, 1, 1)
+        out = (out.float() * factors).round_().clamp_(0, 255).to(torch.uint8)
+    return out
+
+
+def draw_batch(
+    tasks: list[TaskFrames],
+    count: int,
+    generator: torch.Generator,
+    margin: float,
+    mean,
+    std,
+    shift: int = 0,
+    brightness: float = 0.0,
+) -> PairBatch:
     """Sample ``count`` pairs and gather their images and labels from the in-memory frames."""
     task_index, first, second = sample_pairs(tasks, count, generator, margin)
     images = torch.empty((2 * count, *tasks[0].images.shape[1:]), dtype=torch.uint8)
@@ -155,6 +187,8 @@ def draw_batch(tasks: list[TaskFrames], count: int, generator: torch.Generator, 
         if len(rows):
             images[rows], images[count + rows] = task.images[first[rows]], task.images[second[rows]]
             y1[rows], y2[rows] = task.y[first[rows]], task.y[second[rows]]
+    if shift or brightness:
+        images = augment_pairs(images, generator, shift, brightness)
     return PairBatch(normalise_images(images, mean, std), y1, y2, task_index)
 
 
@@ -315,7 +349,16 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     with stop:
         while sampler.step < cfg.steps and not stop:
             for _micro in range(cfg.gradient_accumulation):
-                pairs = draw_batch(train_tasks, micro_pairs, sampler.generator, cfg.data.pair_margin, mean, std)
+                pairs = draw_batch(
+                    train_tasks,
+                    micro_pairs,
+                    sampler.generator,
+                    cfg.data.pair_margin,
+                    mean,
+                    std,
+                    cfg.data.augment_shift,
+                    cfg.data.augment_brightness,
+                )
                 with accelerator.accumulate(encoder), accelerator.autocast():
                     loss, scale = pair_loss(encoder, pairs, tokens, text_rows, device, cfg.data.in_batch_negatives)
                     accelerator.backward(loss)
