@@ -120,3 +120,18 @@ def test_augmentation_moves_both_images_of_a_pair_alike():
     assert torch.equal(out[:2], out[2:]), "one brightness factor per pair"
     assert 80 <= out.min() and out.max() <= 120
     assert torch.equal(augment_pairs(flat, generator, 0, 0.0), flat)
+
+
+def test_near_pairs_are_close_frames_of_one_episode():
+    task = frames([0] * 6 + [1] * 6 + [2] * 1, [float(i) for i in range(13)])
+    _, first, second = sample_pairs([task], 400, torch.Generator().manual_seed(2), near_fraction=1.0, near_window=2)
+    assert bool((first != second).all())
+    assert bool((task.episodes[first] == task.episodes[second]).all())
+    assert set((second - first).abs().tolist()) == {1, 2}
+    _, first, second = sample_pairs([task], 2000, torch.Generator().manual_seed(3), near_fraction=0.5, near_window=2)
+    share = float(((second - first).abs() <= 2).float().mean())
+    assert 0.5 < share < 0.75  # half near pairs, plus random pairs that happen to be close
+    # without near pairs the draw is the paper's sampling, unchanged
+    a = sample_pairs([task], 50, torch.Generator().manual_seed(4))
+    b = sample_pairs([task], 50, torch.Generator().manual_seed(4), near_fraction=0.0)
+    assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))

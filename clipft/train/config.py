@@ -25,6 +25,12 @@ class DataConfig:
     """Also contrast each feature difference with the texts of every task in the batch (not the paper's loss)."""
     validation_pairs: int = 2000
     """Random validation image pairs per task for the text accuracy A (paper: 2,000)."""
+    near_pairs: float = 0.0
+    """Share of the training pairs drawn as two frames of one episode at most near_window samples
+    apart (not the paper's, which draws any two frames of a task): the one-motion differences
+    the controller scores in closed loop. 0: the paper's sampling only."""
+    near_window: int = 4
+    """Largest distance, in samples of one episode, between the two frames of a near pair."""
     augment_shift: int = 0
     """Training augmentation (not the paper's): shift both images of a pair by the same random
     offset of up to this many pixels per axis (edge pixels repeat); 0 turns it off. The camera
@@ -42,6 +48,10 @@ class DataConfig:
             raise ConfigError(f"data.pair_margin must be >= 0, got {self.pair_margin}")
         if self.validation_pairs < 1:
             raise ConfigError(f"data.validation_pairs must be >= 1, got {self.validation_pairs}")
+        if not 0 <= self.near_pairs <= 1 or self.near_window < 1:
+            raise ConfigError(
+                f"data.near_pairs must be in [0, 1] and data.near_window >= 1, got {self.near_pairs} and {self.near_window}"
+            )
         if self.augment_shift < 0:
             raise ConfigError(f"data.augment_shift must be >= 0 pixels, got {self.augment_shift}")
         if not 0 <= self.augment_brightness < 1:

@@ -142,30 +142,53 @@ def split_by_episode(
 
 
 def sample_pairs(
-    tasks: list[TaskFrames], count: int, generator: torch.Generator, margin: float = 0.0
+    tasks: list[TaskFrames],
+    count: int,
+    generator: torch.Generator,
+    margin: float = 0.0,
+    near_fraction: float = 0.0,
+    near_window: int = 4,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Draw ``count`` pairs: (task index, first frame index, second frame index) tensors.
 
     Tasks are drawn uniformly (the paper loops over tasks), then two distinct frames of that
-    task; pairs with |y2 - y1| < margin are redrawn.
+    task; pairs with |y2 - y1| < margin are redrawn. With ``near_fraction`` > 0, that share
+    of the pairs (on average) are instead two frames of one episode at most ``near_window``
+    samples apart (the small, one-motion differences the controller scores); frames are in
+    episode order, as loaded.
     """
     task_index = torch.randint(len(tasks), (count,), generator=generator)
+    near = (
+        torch.rand(count, generator=generator) < near_fraction
+        if near_fraction > 0
+        else torch.zeros(count, dtype=torch.bool)
+    )
     first = torch.empty(count, dtype=torch.int64)
     second = torch.empty(count, dtype=torch.int64)
     for number, task in enumerate(tasks):
-        rows = (task_index == number).nonzero().flatten()
-        pending = rows
-        for _attempt in range(100):
-            if len(pending) == 0:
-                break
+        for near_rows in (False, True):
+            rows = ((task_index == number) & (near == near_rows)).nonzero().flatten()
+            pending = rows
             size = len(task)
-            a = torch.randint(size, (len(pending),), generator=generator)
-            b = (a + 1 + torch.randint(size - 1, (len(pending),), generator=generator)) % size  # b != a
-            first[pending], second[pending] = a, b
-            keep = (task.y[b] - task.y[a]).abs() >= margin if margin > 0 else torch.ones(len(pending), dtype=torch.bool)
-            pending = pending[~keep]
-        if len(pending):
-            raise ConfigError(
-                f"task {task.name}: could not draw pairs with |y2 - y1| >= data.pair_margin={margin}; lower it"
-            )
+            for _attempt in range(100):
+                if len(pending) == 0:
+                    break
+                a = torch.randint(size, (len(pending),), generator=generator)
+                if near_rows:
+                    step = torch.randint(1, near_window + 1, (len(pending),), generator=generator)
+                    sign = torch.randint(2, (len(pending),), generator=generator) * 2 - 1
+                    b = (a + sign * step).clamp(0, size - 1)
+                    keep = (b != a) & (task.episodes[b] == task.episodes[a])
+                else:
+                    b = (a + 1 + torch.randint(size - 1, (len(pending),), generator=generator)) % size  # b != a
+                    keep = torch.ones(len(pending), dtype=torch.bool)
+                first[pending], second[pending] = a, b
+                if margin > 0:
+                    keep &= (task.y[b] - task.y[a]).abs() >= margin
+                pending = pending[~keep]
+            if len(pending):
+                kind = f" within {near_window} samples of one episode" if near_rows else ""
+                raise ConfigError(
+                    f"task {task.name}: could not draw pairs{kind} with |y2 - y1| >= data.pair_margin={margin}; lower it"
+                )
     return task_index, first, second

@@ -176,9 +176,11 @@ def draw_batch(
     std,
     shift: int = 0,
     brightness: float = 0.0,
+    near_fraction: float = 0.0,
+    near_window: int = 4,
 ) -> PairBatch:
     """Sample ``count`` pairs and gather their images and labels from the in-memory frames."""
-    task_index, first, second = sample_pairs(tasks, count, generator, margin)
+    task_index, first, second = sample_pairs(tasks, count, generator, margin, near_fraction, near_window)
     images = torch.empty((2 * count, *tasks[0].images.shape[1:]), dtype=torch.uint8)
     y1 = torch.empty(count, dtype=torch.float64)
     y2 = torch.empty(count, dtype=torch.float64)
@@ -358,6 +360,8 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
                     std,
                     cfg.data.augment_shift,
                     cfg.data.augment_brightness,
+                    cfg.data.near_pairs,
+                    cfg.data.near_window,
                 )
                 with accelerator.accumulate(encoder), accelerator.autocast():
                     loss, scale = pair_loss(encoder, pairs, tokens, text_rows, device, cfg.data.in_batch_negatives)
