@@ -27,6 +27,9 @@ commands:
                  clipft train outputs/runs/tiny/config.yaml --resume
   eval      closed-loop success (paper Table 4) and text accuracy (Table 5) for several scorers
             e.g. clipft eval eval/paper-sim.yaml --trials=10
+  baseline  train a baseline of the paper's tables: ppo (section 4.2, Table 2), a column for `clipft eval`
+            e.g. clipft baseline ppo recipes/baselines/ppo-multitask.yaml
+                 clipft baseline ppo outputs/runs/ppo-multitask/config.yaml --resume
   merge-eval  join the output folders of `clipft eval --shard i/N` runs into one evaluation
             e.g. clipft merge-eval eval-0 eval-1 --output outputs/eval/paper-sim
   publish   upload a run's exported model (open_clip Hub folder and model card)
@@ -39,8 +42,9 @@ commands:
             e.g. clipft info outputs/datasets/window-open
   bench     measure speed: collect (samples/s beside render-only and physics-only rates),
             train (pairs/s beside the model-only forward+backward rate),
-            eval (closed-loop control steps/s beside render+physics-only and encoder-only rates)
-            e.g. clipft bench collect; clipft bench train; clipft bench eval
+            eval (closed-loop control steps/s beside render+physics-only and encoder-only rates),
+            ppo (PPO training environment steps/s beside the physics-only rate)
+            e.g. clipft bench collect; clipft bench train; clipft bench eval; clipft bench ppo
 
 Run `clipft <command> --help` for the options of a command.
 """
@@ -141,6 +145,32 @@ def _eval(argv: list[str]) -> int:
         )
         return 130
     return 0
+
+
+def _baseline(argv: list[str]) -> int:
+    if not argv or argv[0] in ("-h", "--help"):
+        print("usage: clipft baseline ppo [CONFIG.yaml] [--flag value ...]   (clipft baseline ppo --help)")
+        return 0 if argv else 2
+    if argv[0] != "ppo":
+        raise SystemExit(f"error: unknown baseline {argv[0]!r}; available: ppo")
+    from clipft.baseline.config import PPOConfig
+
+    cfg = _parse_config(PPOConfig, argv[1:])
+    from clipft.baseline.ppo import train_ppo
+
+    result = train_ppo(cfg)
+    if result.complete:
+        print(
+            f"trained {result.episodes} episodes ({result.timesteps} steps) in {result.run}; "
+            f"success over the last 100 training episodes {result.success:.2f}"
+        )
+        print(f"  policy: {result.policy} (eval column: {{name: PPO, kind: ppo, policy: {result.policy}}})")
+        return 0
+    print(
+        f"stopped at episode {result.episodes}; checkpoint saved. "
+        f"Continue: clipft baseline ppo {result.run / 'config.yaml'} --resume"
+    )
+    return 130
 
 
 def _demo(argv: list[str]) -> int:
@@ -251,11 +281,16 @@ def _info(argv: list[str]) -> int:
 
 def _bench(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
-        print("usage: clipft bench {collect,train,eval} [options]   (clipft bench collect --help)")
+        print("usage: clipft bench {collect,train,eval,ppo} [options]   (clipft bench collect --help)")
         return 0 if argv else 2
     from clipft import bench
 
-    benchmarks = {"collect": bench.bench_collect_main, "train": bench.bench_train_main, "eval": bench.bench_eval_main}
+    benchmarks = {
+        "collect": bench.bench_collect_main,
+        "train": bench.bench_train_main,
+        "eval": bench.bench_eval_main,
+        "ppo": bench.bench_ppo_main,
+    }
     if argv[0] not in benchmarks:
         raise SystemExit(f"error: unknown benchmark {argv[0]!r}; available: {', '.join(benchmarks)}")
     return benchmarks[argv[0]](argv[1:])
@@ -266,6 +301,7 @@ COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "collect": _collect,
     "train": _train,
     "eval": _eval,
+    "baseline": _baseline,
     "merge-eval": _merge_eval,
     "publish": _publish,
     "merge": _merge,

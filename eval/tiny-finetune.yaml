@@ -5,6 +5,7 @@ trials: 100
 steps: 0
 seed: 0
 lockstep: 10
+substeps: 8
 camera: corner4
 image_size: 224
 output: outputs/eval/tiny-finetune

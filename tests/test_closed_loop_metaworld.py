@@ -56,3 +56,46 @@ def test_clip_scorer_drives_a_short_trial():
     scorer = ClipScorer(ModelConfig(architecture="clipft-tiny-p16-112"), task.t1, task.t2)
     records = two_trials(task, scorer, 20, ControllerConfig(), image_size=64, render=True)
     assert records.distance.shape == (2, 21) and np.isfinite(records.distance).all()
+
+
+def test_substeps_hold_the_command_for_that_many_metaworld_steps():
+    task = PAPER_TASKS["drawer-open"]
+    moved = {}
+    for substeps in (1, 4):
+        world = MetaWorldWorld(task, trials=1, render=False, steps=10, substeps=substeps)
+        try:
+            start = world.reset([Variation(0, 0)]).robot[0]
+            world.act(np.array([[0.0, 0.0, 1.0]]))  # up: nothing in the way
+            moved[substeps] = world.observe().robot[0, 2] - start[2]
+        finally:
+            world.close()
+    assert moved[1] > 0 and moved[4] > 2.5 * moved[1]
+
+
+def test_the_papers_control_step_lets_the_goal_oracle_open_the_door():
+    """0.1 s control steps (8 MetaWorld steps): door-open, 0.00 with one MetaWorld step per control step."""
+    task = PAPER_TASKS["door-open"]
+    records = two_trials(task, GoalScorer(), task.episode_steps, ControllerConfig(), render=False, substeps=8)
+    assert records.success_any.any()
+
+
+def test_substeps_reach_the_state_of_as_many_full_metaworld_steps():
+    from clipft.sim.metaworld_scene import MetaWorldScene
+
+    task = PAPER_TASKS["door-open"]
+    rng = np.random.default_rng(0)
+    actions = np.concatenate([rng.uniform(-1, 1, (6, 3)), np.ones((6, 1))], axis=1)
+    ends = []
+    for substeps in (1, 4):
+        scene = MetaWorldScene(task, max_steps=100)
+        try:
+            scene.reset(Variation(0, 3))
+            for action in actions:
+                for _ in range(4 // substeps):
+                    observation, _info = scene.step(action, substeps)
+            ends.append((observation.robot_position, observation.object_position, scene.env.curr_path_length))
+        finally:
+            scene.close()
+    np.testing.assert_allclose(ends[0][0], ends[1][0], atol=1e-9)
+    np.testing.assert_allclose(ends[0][1], ends[1][1], atol=1e-9)
+    assert ends[0][2] == ends[1][2] == 24

@@ -13,7 +13,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def test_every_recipe_parses_and_validates():
-    recipes = sorted((REPO / "recipes").rglob("*.yaml"))
+    recipes = sorted(path for path in (REPO / "recipes").rglob("*.yaml") if "baselines" not in path.parts)
     assert [path.name for path in recipes] == ["demo.yaml", "multitask.yaml", "smoke.yaml", "tiny-multitask.yaml"]
     for recipe in recipes:
         assert recipe.read_text().splitlines()[0].startswith("# Run: "), recipe
@@ -21,6 +21,19 @@ def test_every_recipe_parses_and_validates():
         config.validate()
     paper = _parse_config(TrainConfig, [str(REPO / "recipes" / "multitask.yaml")])
     assert (paper.model.architecture, paper.model.pretrained, len(paper.data.datasets)) == ("ViT-B-32", "openai", 6)
+
+
+def test_ppo_recipe_parses_into_the_papers_settings():
+    from clipft.baseline.config import PPOConfig
+
+    recipe = REPO / "recipes" / "baselines" / "ppo-multitask.yaml"
+    assert recipe.read_text().splitlines()[0] == "# Run: clipft baseline ppo recipes/baselines/ppo-multitask.yaml"
+    config = _parse_config(PPOConfig, [str(recipe)])
+    config.validate()
+    assert (config.episodes, config.gamma, config.clip_range, config.epochs) == (3000, 0.99, 0.2, 80)
+    assert (config.critic_learning_rate, config.actor_learning_rate, config.hidden) == (3e-4, 1e-3, 128)
+    assert (config.tasks, config.output) == ("all", "outputs/runs/ppo-multitask")
+    assert [path.name for path in sorted((REPO / "recipes" / "baselines").glob("*.yaml"))] == ["ppo-multitask.yaml"]
 
 
 def test_overrides_on_the_command_line():

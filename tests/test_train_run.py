@@ -159,3 +159,29 @@ def test_publish_dry_run_and_upload_calls(datasets, tmp_path, monkeypatch):
     upload = dict(calls)["upload_folder"]
     assert upload["repo_id"] == "someone/tiny" and upload["folder_path"] == str(result.export)
     assert calls[0][0] == "create_repo"
+
+
+def test_evaluating_an_export_records_the_tables_in_its_model_card(datasets, tmp_path):
+    from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.eval.evaluate import evaluate
+
+    result = train(smoke_config(datasets, tmp_path / "run"), progress_factory=Progress())
+    model = ModelConfig(architecture="clipft-tiny-p16-112", pretrained=f"local-dir:{result.export}")
+    suite = EvalConfig(
+        tasks="drawer-open",
+        trials=2,
+        steps=6,
+        lockstep=2,
+        image_size=64,
+        substeps=2,
+        output=str(tmp_path / "eval-smoke"),
+        scorers=[
+            ScorerConfig(name="tiny", kind="clip", model=model),
+            ScorerConfig(name="tiny near", kind="clip", model=model, signal_radius=0.03),
+        ],
+    )
+    results = evaluate(suite, progress_factory=Progress())
+    assert results["complete"] and results["model_cards"] == [str(result.export / "evaluations" / "eval-smoke.md")]
+    card = (result.export / "README.md").read_text()
+    section = card[card.index("## Evaluation") : card.index("## Training config")]
+    assert "### eval-smoke" in section and "| drawer-open |" in section and "tiny near" in section

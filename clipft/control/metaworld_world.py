@@ -4,6 +4,10 @@ The world observes end-effector (hand) and handle positions, and the camera imag
 scorer needs them (through ``MetaWorldScene.render``, the same function the collector used),
 and applies the controller's per-axis command as MetaWorld's xyz action with the gripper held
 closed (+1: needed for drawer-open; the paper leaves the gripper unspecified).
+
+One control step is ``substeps`` MetaWorld steps with the command held: a MetaWorld step is
+12.5 ms of simulated time (frame_skip 5 x 2.5 ms), so ``substeps=8`` gives the paper's 0.1 s
+control step (section 4.2), and the controller's 10-step stuck window is then its "last 1.0 s".
 """
 
 from __future__ import annotations
@@ -43,11 +47,19 @@ class MetaWorldWorld:
         image_size: int = 224,
         render: bool = True,
         steps: int | None = None,
+        substeps: int = 1,
     ):
+        """``steps``: control steps per episode (default the task's); ``substeps``: MetaWorld steps
+        per control step, the command held over them (8: the paper's 0.1 s control step)."""
+        if substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {substeps}")
         self.task = task
         self.render = render
+        self.substeps = substeps
         self.scenes = [
-            MetaWorldScene(task, camera=camera, image_size=image_size, max_steps=steps or task.episode_steps)
+            MetaWorldScene(
+                task, camera=camera, image_size=image_size, max_steps=(steps or task.episode_steps) * substeps
+            )
             for _ in range(trials)
         ]
         self._observations = [None] * trials
@@ -94,7 +106,7 @@ class MetaWorldWorld:
         self._images = None
         for number, (scene, command) in enumerate(zip(self.scenes, commands, strict=True)):
             action = np.append(np.clip(command, -1.0, 1.0), 1.0)
-            self._observations[number], info = scene.step(action)
+            self._observations[number], info = scene.step(action, self.substeps)
             self._success[number] = bool(info.get("success", False))
 
     def close(self) -> None:

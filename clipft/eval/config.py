@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Literal
 
 from clipft.collect.config import Camera, ConfigError
@@ -13,15 +14,20 @@ from clipft.tasks import resolve_tasks
 
 @dataclass
 class ScorerConfig:
-    """One column of the tables: the Goal oracle or an open_clip model."""
+    """One column of the tables: the Goal oracle, an open_clip model, or a trained PPO policy."""
 
     name: str = "Goal"
     """Column title, e.g. Goal, ViT-B/32, tiny (finetune)."""
-    kind: Literal["goal", "clip", "none"] = "goal"
+    kind: Literal["goal", "clip", "none", "ppo"] = "goal"
     """goal: the paper's Goal oracle (knows the target); clip: an open_clip model scoring images;
-    none: no signal at all (the approach term, stuck escape and random moves alone: an ablation)."""
+    none: no signal at all (the approach term, stuck escape and random moves alone: an ablation);
+    ppo: the paper's PPO baseline, a policy from clipft baseline ppo acting instead of the controller."""
     model: ModelConfig = field(default_factory=ModelConfig)
     """For kind clip: the model (e.g. pretrained: local-dir:outputs/runs/tiny-multitask/export)."""
+    policy: str = ""
+    """For kind ppo: the saved policy (e.g. outputs/runs/ppo-multitask/policy.zip)."""
+    signal_radius: float | None = None
+    """This column's controller.signal_radius (m), overriding the suite's (None: the suite's)."""
 
 
 @dataclass
@@ -49,6 +55,11 @@ class EvalConfig:
     """Columns of the tables."""
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     """Randomized-controller gains and switches."""
+    substeps: int = 8
+    """MetaWorld steps per control step, the command held over them. A MetaWorld step is 12.5 ms
+    (frame_skip 5 x 2.5 ms); 8 gives the paper's 0.1 s control step (section 4.2), which also makes
+    the controller's 10-step stuck window the paper's "last 1.0 s". 1: one MetaWorld step per
+    control step (door-open Goal success 0.00-0.15 there)."""
     text_accuracy_datasets: list[str] = field(default_factory=list)
     """Held-out clipft datasets for Table 5 (text accuracy A of each CLIP scorer)."""
     text_accuracy_pairs: int = 2000
@@ -74,6 +85,8 @@ class EvalConfig:
         resolve_tasks(self.tasks)
         if self.trials < 1 or self.lockstep < 1 or self.steps < 0 or self.text_accuracy_pairs < 1:
             raise ConfigError("trials, lockstep and text_accuracy_pairs must be >= 1 and steps >= 0")
+        if self.substeps < 1:
+            raise ConfigError(f"substeps must be >= 1, got {self.substeps}")
         if not self.scorers:
             raise ConfigError("scorers is empty: give at least one (kind: goal or clip)")
         names = [scorer.name for scorer in self.scorers]
@@ -82,6 +95,11 @@ class EvalConfig:
         for scorer in self.scorers:
             if scorer.kind == "clip":
                 scorer.model.validate()
+            if scorer.kind == "ppo" and not Path(scorer.policy).is_file():
+                raise ConfigError(
+                    f"scorer {scorer.name!r}: policy {scorer.policy!r} is not a file; give the policy.zip "
+                    "of a clipft baseline ppo run (scorers: [{name: PPO, kind: ppo, policy: RUN/policy.zip}])"
+                )
         if self.threads < 0:
             raise ConfigError(f"threads must be >= 0, got {self.threads}")
         if self.workers < 1 or self.gif_every < 1:

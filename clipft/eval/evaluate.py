@@ -124,6 +124,31 @@ def save_gif(path: Path, frames: list[np.ndarray], frame_ms: int = 100) -> None:
     partial.replace(path)
 
 
+def column_controller(cfg: EvalConfig, scorer: ScorerConfig):
+    """The suite's controller with the column's own overrides."""
+    if scorer.signal_radius is None:
+        return cfg.controller
+    return dataclasses.replace(cfg.controller, signal_radius=scorer.signal_radius)
+
+
+def record_in_model_cards(cfg: EvalConfig, output: Path) -> list[Path]:
+    """Add this evaluation's tables to the model card of every clipft export it scored."""
+    from clipft.train.export import attach_evaluation
+
+    recorded = []
+    for scorer in cfg.scorers:
+        source = scorer.model.pretrained
+        if scorer.kind != "clip" or not source.startswith("local-dir:"):
+            continue
+        export = Path(source.removeprefix("local-dir:"))
+        if any(path.parent.parent == export for path in recorded):
+            continue  # several columns of one model: one record
+        if (export / "clipft.json").is_file() and (export / "README.md").is_file():
+            table = (output / "table.md").read_text()
+            recorded.append(attach_evaluation(export, output.name, table, f"clipft eval {output / 'config.yaml'}"))
+    return recorded
+
+
 def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episodes_path: Path, stop, on_done) -> None:
     """Run the batches, appending one record per finished trial to ``episodes_path``."""
     from clipft.control.metaworld_world import MetaWorldWorld
@@ -136,34 +161,43 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
             return
         task = tasks[batch.task]
         key = (batch.task, batch.scorer)
-        if key not in scorers:
-            scorers[key] = build_scorer(scorer_configs[batch.scorer], task, loaded)
-        scorer = scorers[key]
         steps = cfg.steps or task.episode_steps
-        gif_row = batch.trials.index(0) if cfg.gif and 0 in batch.trials else None
-        world = MetaWorldWorld(
-            task,
-            len(batch.trials),
-            camera=cfg.camera,
-            image_size=cfg.image_size,
-            render=scorer.needs_images,
-            steps=steps,
-        )
-        try:
-            records = run_trials(
-                world,
-                scorer,
-                [trial_variation(cfg.seed, trial) for trial in batch.trials],
-                steps,
-                task.success_distance,
-                cfg.controller,
-                trial_rngs(cfg.seed, batch.task, batch.scorer, batch.trials),
-                stop,
-                frames_of=gif_row,
-                frame_every=cfg.gif_every,
+        if scorer_configs[batch.scorer].kind == "ppo":  # a learned policy acts instead of the controller
+            from clipft.baseline.ppo import load_policy, run_policy_trials
+
+            if batch.scorer not in scorers:
+                scorers[batch.scorer] = load_policy(scorer_configs[batch.scorer].policy)
+            variations = [trial_variation(cfg.seed, trial) for trial in batch.trials]
+            records = run_policy_trials(scorers[batch.scorer], task, variations, steps, stop, cfg.substeps)
+        else:
+            if key not in scorers:
+                scorers[key] = build_scorer(scorer_configs[batch.scorer], task, loaded)
+            scorer = scorers[key]
+            gif_row = batch.trials.index(0) if cfg.gif and 0 in batch.trials else None
+            world = MetaWorldWorld(
+                task,
+                len(batch.trials),
+                camera=cfg.camera,
+                image_size=cfg.image_size,
+                render=scorer.needs_images,
+                steps=steps,
+                substeps=cfg.substeps,
             )
-        finally:
-            world.close()
+            try:
+                records = run_trials(
+                    world,
+                    scorer,
+                    [trial_variation(cfg.seed, trial) for trial in batch.trials],
+                    steps,
+                    task.success_distance,
+                    column_controller(cfg, scorer_configs[batch.scorer]),
+                    trial_rngs(cfg.seed, batch.task, batch.scorer, batch.trials),
+                    stop,
+                    frames_of=gif_row,
+                    frame_every=cfg.gif_every,
+                )
+            finally:
+                world.close()
         if records is None:  # stopped mid-batch: its trials are not kept
             return
         if records.frames:
@@ -282,6 +316,12 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
 
     # load every model once, up front: a bad checkpoint fails before any trial
     loaded = {scorer.name: load_model(scorer.model) for scorer in cfg.scorers if scorer.kind == "clip"}
+    if any(scorer.kind == "ppo" for scorer in cfg.scorers):
+        from clipft.baseline.ppo import check_policy
+
+        for scorer in cfg.scorers:
+            if scorer.kind == "ppo":
+                check_policy(scorer.policy, [task.name for task in tasks], cfg.substeps)
     check_text_accuracy_datasets(cfg.text_accuracy_datasets)
     output = prepare_output(cfg)
     episodes_path = output / EPISODES
@@ -313,6 +353,8 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
         results["text_accuracy"] = text_accuracy_table(cfg, tasks, loaded)
     write_outputs(output, cfg, tasks, results, episodes_path)
     results["complete"] = not stop
+    if results["complete"] and cfg.shard_index_and_count()[1] == 1:
+        results["model_cards"] = [str(path) for path in record_in_model_cards(cfg, output)]
     return results
 
 
@@ -368,6 +410,8 @@ def merge_evaluations(shards: list[Path], output: Path) -> dict:
     write_outputs(output, cfg, tasks, results, episodes_path)
     expected = len(tasks) * len(cfg.scorers) * cfg.trials
     results["complete"] = len(seen) == expected
+    if results["complete"]:
+        results["model_cards"] = [str(path) for path in record_in_model_cards(cfg, output)]
     results["missing_trials"] = expected - len(seen)
     return results
 

@@ -172,10 +172,26 @@ class MetaWorldScene:
         raw = self.env._get_obs()
         return Observation.from_env(self.env, raw)
 
-    def step(self, action: np.ndarray) -> tuple[Observation, dict]:
-        """Apply one action (xyz mocap delta in [-1, 1] x 0.01 m, gripper effort)."""
-        raw, _reward, _terminated, _truncated, info = self.env.step(np.asarray(action, dtype=np.float32))
-        return Observation.from_env(self.env, raw), info
+    def step(self, action: np.ndarray, substeps: int = 1) -> tuple[Observation, dict]:
+        """Apply one action (xyz mocap delta in [-1, 1] x 0.01 m, gripper effort) for ``substeps``
+        MetaWorld steps; the observation and info are those of the last one.
+
+        The first ``substeps - 1`` run only what ``env.step`` does to the physics (mocap action,
+        ``frame_skip`` simulation steps, path length, site positions), not its observation and
+        reward computation: the same state, about 5x cheaper per step (tested equal).
+        """
+        action = np.asarray(action, dtype=np.float32)
+        env = self.env
+        for _ in range(substeps - 1):
+            env.set_xyz_action(action[:3])
+            if env.curr_path_length >= env.max_path_length:
+                raise ValueError("You must reset the env manually once truncate==True")
+            env.do_simulation([action[-1], -action[-1]], n_frames=env.frame_skip)
+            env.curr_path_length += 1
+            for site in env._target_site_config:
+                env._set_pos_site(*site)
+        raw, _reward, _terminated, _truncated, info = env.step(action)
+        return Observation.from_env(env, raw), info
 
     def open_renderer(self) -> None:
         """Create the offscreen renderer (raises RenderBackendError, with the fix, when GL is missing)."""

@@ -25,6 +25,9 @@ class DataConfig:
     """Also contrast each feature difference with the texts of every task in the batch (not the paper's loss)."""
     validation_pairs: int = 2000
     """Random validation image pairs per task for the text accuracy A (paper: 2,000)."""
+    frame_stride: int = 1
+    """Keep every k-th stored frame of the datasets (1: all). Saves memory at large image sizes;
+    every episode (variation) stays."""
     near_pairs: float = 0.0
     """Share of the training pairs drawn as two frames of one episode at most near_window samples
     apart (not the paper's, which draws any two frames of a task): the one-motion differences
@@ -48,6 +51,8 @@ class DataConfig:
             raise ConfigError(f"data.pair_margin must be >= 0, got {self.pair_margin}")
         if self.validation_pairs < 1:
             raise ConfigError(f"data.validation_pairs must be >= 1, got {self.validation_pairs}")
+        if self.frame_stride < 1:
+            raise ConfigError(f"data.frame_stride must be >= 1, got {self.frame_stride}")
         if not 0 <= self.near_pairs <= 1 or self.near_window < 1:
             raise ConfigError(
                 f"data.near_pairs must be in [0, 1] and data.near_window >= 1, got {self.near_pairs} and {self.near_window}"

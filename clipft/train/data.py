@@ -69,8 +69,14 @@ def _decode(png: bytes, size: int) -> np.ndarray:
     return np.asarray(image).transpose(2, 0, 1)
 
 
-def load_task_frames(sources: list[str], image_size: int, only_tasks: list[str] | None = None) -> list[TaskFrames]:
-    """Load every frame of the given datasets, grouped by task, resized to ``image_size``."""
+def load_task_frames(
+    sources: list[str], image_size: int, only_tasks: list[str] | None = None, frame_stride: int = 1
+) -> list[TaskFrames]:
+    """Load the frames of the given datasets, grouped by task, resized to ``image_size``.
+
+    ``frame_stride`` k keeps every k-th stored frame (all episodes stay: less memory, the same
+    variety). Images are decoded straight into one preallocated array per task.
+    """
     import pyarrow.parquet as parquet
 
     grouped: dict[str, dict] = {}
@@ -85,18 +91,13 @@ def load_task_frames(sources: list[str], image_size: int, only_tasks: list[str] 
             raise ConfigError(f"dataset {source}: its metadata has no T1/T2 texts")
         if only_tasks and meta.task not in only_tasks:
             continue
-        entry = grouped.setdefault(meta.task, {"t1": meta.t1, "t2": meta.t2, "images": [], "y": [], "episodes": []})
+        entry = grouped.setdefault(meta.task, {"t1": meta.t1, "t2": meta.t2, "files": []})
         if (entry["t1"], entry["t2"]) != (meta.t1, meta.t2):
             raise ConfigError(
                 f"dataset {source}: task {meta.task} has texts {meta.t1!r}/{meta.t2!r}, another dataset has {entry['t1']!r}/{entry['t2']!r}"
             )
         for file in sorted((root / "data").glob("chunk-*/file-*.parquet")):
-            table = parquet.read_table(file, columns=[IMAGE_KEY, "y", "episode_index"])
-            entry["images"] += [_decode(cell["bytes"], image_size) for cell in table.column(IMAGE_KEY).to_pylist()]
-            entry["y"] += [float(np.asarray(value).reshape(-1)[0]) for value in table.column("y").to_pylist()]
-            entry["episodes"] += [
-                dataset_number * 1_000_000 + int(value) for value in table.column("episode_index").to_pylist()
-            ]
+            entry["files"].append((dataset_number, file, parquet.ParquetFile(file).metadata.num_rows))
     if only_tasks:
         missing = sorted(set(only_tasks) - set(grouped))
         if missing:
@@ -105,18 +106,31 @@ def load_task_frames(sources: list[str], image_size: int, only_tasks: list[str] 
             )
     tasks = []
     for name, entry in grouped.items():
-        if len(entry["y"]) < 2:
-            raise ConfigError(
-                f"task {name}: {len(entry['y'])} frame(s) in the datasets; at least two are needed to form a pair"
-            )
+        total = sum(len(range(0, rows, frame_stride)) for _, _, rows in entry["files"])
+        if total < 2:
+            raise ConfigError(f"task {name}: {total} frame(s) in the datasets; at least two are needed to form a pair")
+        images = np.empty((total, 3, image_size, image_size), dtype=np.uint8)
+        y, episodes, filled = [], [], 0
+        for dataset_number, file, _rows in entry["files"]:
+            table = parquet.read_table(file, columns=[IMAGE_KEY, "y", "episode_index"])
+            keep = range(0, table.num_rows, frame_stride)
+            cells = table.column(IMAGE_KEY).to_pylist()
+            for row in keep:
+                images[filled] = _decode(cells[row]["bytes"], image_size)
+                filled += 1
+            values = table.column("y").to_pylist()
+            y += [float(np.asarray(values[row]).reshape(-1)[0]) for row in keep]
+            indices = table.column("episode_index").to_pylist()
+            episodes += [dataset_number * 1_000_000 + int(indices[row]) for row in keep]
+            del table, cells
         tasks.append(
             TaskFrames(
                 name=name,
                 t1=entry["t1"],
                 t2=entry["t2"],
-                images=torch.from_numpy(np.stack(entry["images"])),
-                y=torch.tensor(entry["y"], dtype=torch.float64),
-                episodes=torch.tensor(entry["episodes"], dtype=torch.int64),
+                images=torch.from_numpy(images),
+                y=torch.tensor(y, dtype=torch.float64),
+                episodes=torch.tensor(episodes, dtype=torch.int64),
             )
         )
     if not tasks:

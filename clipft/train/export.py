@@ -115,3 +115,31 @@ def publish(run: Path, repo_id: str, dry_run: bool = False, private: bool = Fals
         repo_id=repo_id, folder_path=str(export), repo_type="model", commit_message=f"clipft {__version__} export"
     )
     return files
+
+
+EVALUATIONS = "evaluations"
+
+
+def attach_evaluation(export: Path, name: str, table: str, command: str) -> Path:
+    """Record an evaluation of an exported model beside it and in its model card.
+
+    The tables go to ``export/evaluations/<name>.md``; the card's "Evaluation" section then lists
+    every recorded evaluation (the newest of each name), so ``clipft publish`` uploads them.
+    """
+    folder = export / EVALUATIONS
+    folder.mkdir(exist_ok=True)
+    path = folder / f"{name}.md"
+    path.write_text(f"Command: `{command}`\n\n{table}")
+    card_path = export / "README.md"
+    if card_path.is_file():
+        card = card_path.read_text()
+        start = card.find("\n## Evaluation\n")
+        end = card.find("\n## ", start + 1) if start >= 0 else -1
+        if start >= 0 and end >= 0:
+            sections = []
+            for recorded in sorted(folder.glob("*.md")):
+                body = recorded.read_text().replace("\n### ", "\n#### ")
+                sections.append(f"### {recorded.stem}\n\n{body.strip()}\n")
+            card = card[: start + len("\n## Evaluation\n")] + "\n" + "\n".join(sections) + card[end:]
+            card_path.write_text(card)
+    return path

@@ -303,9 +303,10 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(_seed(cfg.seed, "init"))
     model, model_config, image_size, tokenizer = load_model(cfg.model)
-    frames = load_task_frames(cfg.data.datasets, image_size, cfg.data.tasks or None)
+    frames = load_task_frames(cfg.data.datasets, image_size, cfg.data.tasks or None, cfg.data.frame_stride)
     split_generator = torch.Generator().manual_seed(_seed(cfg.seed, "split"))
     splits = [split_by_episode(task, cfg.data.validation_fraction, split_generator) for task in frames]
+    del frames  # the split parts are copies: free the whole before training
     train_tasks = [train_part for train_part, _ in splits]
     validation_tasks = [held_out for _, held_out in splits if held_out is not None]
     for task in train_tasks:

@@ -1,0 +1,231 @@
+"""The PPO baseline: policy inputs, config, smoke training, save/load/resume, and its eval column."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+
+import numpy as np
+import pytest
+from conftest import Progress
+
+from clipft.baseline.config import PPOConfig
+from clipft.collect.config import ConfigError
+
+
+def test_policy_inputs_are_the_papers_vector():
+    from clipft.baseline.ppo import policy_inputs
+
+    inputs = policy_inputs(2, 6, [0.1, 0.7, 0.15], [0.0, 0.6, 0.2], [0.1, 0.71, 0.15], [0.01, 0.6, 0.21])
+    expected = [2 / 6, 0.1, 0.7, 0.15, 0.0, 0.6, 0.2, 0.1, 0.71, 0.15, 0.01, 0.6, 0.21]
+    assert inputs.dtype == np.float32 and inputs.shape == (13,)
+    np.testing.assert_allclose(inputs, expected, rtol=1e-6)
+    batch = policy_inputs(6, 6, np.ones((3, 3)), 2 * np.ones((3, 3)), 3 * np.ones((3, 3)), 4 * np.ones((3, 3)))
+    np.testing.assert_allclose(batch, np.tile([1.0] + [1] * 3 + [2] * 3 + [3] * 3 + [4] * 3, (3, 1)))
+
+
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"episodes": 0}, "episodes"),
+        ({"update_steps": 1001}, "multiple of envs"),
+        ({"batch_size": 1}, "batch_size"),
+        ({"gamma": 1.5}, "gamma"),
+        ({"critic_learning_rate": 0.0}, "critic_learning_rate"),
+        ({"tasks": "drawer-opne"}, "valid tasks"),
+    ],
+)
+def test_bad_ppo_settings_are_named(change, key):
+    config = PPOConfig(**change)
+    with pytest.raises(ValueError, match=key):
+        config.validate()
+
+
+def test_ppo_help_has_every_field(capsys):
+    from clipft.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["baseline", "ppo", "--help"])
+    text = capsys.readouterr().out
+    assert "--critic_learning_rate" in text and "K_epochs" in text
+
+
+@pytest.mark.metaworld
+def test_environment_gives_the_inputs_of_the_scene():
+    from clipft.baseline.ppo import MultiTaskEnv
+    from clipft.tasks import resolve_tasks
+
+    tasks = resolve_tasks("drawer-open,window-close")
+    env = MultiTaskEnv(tasks, env_index=1, env_count=2, seed=1000, episode_steps=3, substeps=8)
+    inputs, _ = env.reset()
+    assert env.task.name == "window-close" and env.episode_plan(0)[1].index == 1  # env 1 starts on task 2
+    raw = env._env._get_obs()
+    hand, handle = raw[0:3], raw[4:7]
+    np.testing.assert_allclose(inputs, [2 / 2, *handle, *hand, *handle, *hand], rtol=1e-6, atol=1e-7)
+    inputs, reward, terminated, truncated, _ = env.step(np.array([1.0, 0.0, 0.0]))
+    raw = env._env._get_obs()
+    np.testing.assert_allclose(inputs[1:7], [*raw[4:7], *raw[0:3]], rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(inputs[7:], [*handle, *hand], rtol=1e-6, atol=1e-7)
+    assert inputs[4] > hand[0] and not terminated and not truncated and reward > 0
+    env.step(np.zeros(3))
+    *_, truncated, _ = env.step(np.zeros(3))
+    assert truncated and env.completed == 1 and env.finished[0]["task"] == "window-close"
+    env.reset()
+    assert env.task.name == "drawer-open" and env.episode_plan(1)[1].index == 3
+    env.close()
+
+
+def small_run(output, **changes) -> PPOConfig:
+    config = PPOConfig(
+        output=str(output),
+        tasks="drawer-open,window-close",
+        episodes=12,
+        episode_steps=200,
+        envs=2,
+        update_steps=800,
+        epochs=10,
+        substeps=2,
+        checkpoint_every=100,
+    )
+    for key, value in changes.items():
+        setattr(config, key, value)
+    return config
+
+
+@pytest.mark.metaworld
+def test_smoke_training_is_interrupted_saved_and_resumed(tmp_path):
+    from clipft.baseline.ppo import CHECKPOINTS, PaperPPO, latest_checkpoint, load_policy, train_ppo
+
+    config = small_run(tmp_path / "run")
+    interrupt = Progress(on_update=lambda updates: updates == 1 and os.kill(os.getpid(), signal.SIGINT))
+    first = train_ppo(config, progress_factory=interrupt)
+    assert not first.complete and first.episodes == 4 and first.timesteps == 800 and first.policy is None
+    checkpoint = latest_checkpoint(tmp_path / "run")
+    assert checkpoint.name == "episode-0000004"
+    state = json.loads((checkpoint / "state.json").read_text())
+    assert state == {"episodes": 4, "timesteps": 800, "updates": 1, "env_episodes": [2, 2]}
+    saved = PaperPPO.load(checkpoint / "model.zip", device="cpu")
+    assert saved.num_timesteps == 800
+    with pytest.raises(ConfigError, match="--resume"):
+        train_ppo(small_run(tmp_path / "run"), progress_factory=Progress())
+    with pytest.raises(ConfigError, match="other settings"):
+        train_ppo(small_run(tmp_path / "run", resume=True, gamma=0.9), progress_factory=Progress())
+
+    resumed = train_ppo(small_run(tmp_path / "run", resume=True), progress_factory=Progress())
+    assert resumed.complete and resumed.episodes == 12 and resumed.timesteps == 2400
+    rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    assert [row["episodes"] for row in rows] == [4, 8, 12]
+    assert {"success", "return", "steps_per_s", "train/value_loss", "success/drawer-open"} <= set(rows[-1])
+    assert (tmp_path / "run" / "metrics.csv").is_file() and (tmp_path / "run" / "config.yaml").is_file()
+    assert [path.name for path in sorted((tmp_path / "run" / CHECKPOINTS).iterdir())] == [
+        "episode-0000004",
+        "episode-0000012",
+    ]
+
+    policy = load_policy(resumed.policy)
+    assert policy.clipft_meta["tasks"] == ["drawer-open", "window-close"]
+    groups = {group["name"]: group["lr"] for group in policy.policy.optimizer.param_groups}
+    assert groups == {"actor": 1e-3, "critic": 3e-4}  # Table 2, kept through save and load
+    assert type(policy.policy.action_net[-1]).__name__ == "Tanh"
+    assert [
+        layer.out_features for layer in policy.policy.mlp_extractor.policy_net if hasattr(layer, "out_features")
+    ] == [
+        128,
+        128,
+    ]
+    assert [
+        layer.out_features for layer in policy.policy.mlp_extractor.value_net if hasattr(layer, "out_features")
+    ] == [
+        128,
+        128,
+    ]
+    inputs = np.zeros((5, 13), dtype=np.float32)
+    actions, _ = policy.predict(inputs, deterministic=True)
+    assert actions.shape == (5, 3) and np.all(np.abs(actions) <= 1)
+    import stable_baselines3
+
+    plain = stable_baselines3.PPO.load(resumed.policy, device="cpu")  # sb3's own loader reads it too
+    np.testing.assert_allclose(plain.predict(inputs, deterministic=True)[0], actions)
+    assert not math.isnan(resumed.success)
+
+
+@pytest.fixture(scope="module")
+def trained_policy(tmp_path_factory):
+    from clipft.cli import main
+
+    output = tmp_path_factory.mktemp("ppo") / "run"
+    arguments = ["baseline", "ppo", f"--output={output}", "--tasks=window-close,drawer-open", "--episodes=2"]
+    arguments += ["--episode-steps", "50", "--envs=2", "--update_steps=100", "--epochs=2"]
+    assert main(arguments) == 0
+    return output / "policy.zip"
+
+
+def eval_suite(output, policy, **changes):
+    from clipft.eval.config import EvalConfig, ScorerConfig
+
+    config = EvalConfig(
+        tasks="window-close",
+        trials=3,
+        steps=25,
+        lockstep=2,
+        output=str(output),
+        scorers=[ScorerConfig(name="Goal", kind="goal"), ScorerConfig(name="PPO", kind="ppo", policy=str(policy))],
+    )
+    for key, value in changes.items():
+        setattr(config, key, value)
+    return config
+
+
+@pytest.mark.metaworld
+def test_eval_has_a_ppo_column_on_the_same_trials(tmp_path, trained_policy):
+    from clipft.baseline.ppo import run_policy_trials
+    from clipft.eval.evaluate import evaluate, trial_variation
+    from clipft.tasks import resolve_tasks
+
+    results = evaluate(eval_suite(tmp_path / "run", trained_policy), progress_factory=Progress())
+    assert results["complete"] and set(results["success"]["window-close"]) == {"Goal", "PPO"}
+    records = [json.loads(line) for line in (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()]
+    ppo = sorted((row for row in records if row["scorer"] == "PPO"), key=lambda row: row["trial"])
+    goal = sorted((row for row in records if row["scorer"] == "Goal"), key=lambda row: row["trial"])
+    assert [row["trial"] for row in ppo] == [0, 1, 2]
+    for mine, oracle in zip(ppo, goal, strict=True):  # same variations, same starting handle distance
+        assert (mine["variation_seed"], mine["variation_index"]) == (
+            oracle["variation_seed"],
+            oracle["variation_index"],
+        )
+        assert mine["initial_distance"] == pytest.approx(oracle["initial_distance"])
+        assert set(mine) == set(oracle)
+    assert "| Task | Goal | PPO |" in (tmp_path / "run" / "table.md").read_text()
+    task = resolve_tasks("window-close")[0]
+    again = run_policy_trials(trained_policy, task, [trial_variation(0, trial) for trial in (0, 1)], 25)
+    assert again.distance[:, -1] == pytest.approx([row["final_distance"] for row in ppo[:2]])  # deterministic
+
+
+@pytest.mark.metaworld
+def test_bad_ppo_columns_fail_before_any_trial(tmp_path, trained_policy):
+    from clipft.eval.evaluate import evaluate
+
+    with pytest.raises(ConfigError, match="is not a file"):
+        evaluate(eval_suite(tmp_path / "a", tmp_path / "missing.zip"), progress_factory=Progress())
+    with pytest.raises(ConfigError, match="not on door-open"):
+        evaluate(eval_suite(tmp_path / "b", trained_policy, tasks="door-open"), progress_factory=Progress())
+    broken = tmp_path / "broken.zip"
+    broken.write_bytes(b"not a zip")
+    with pytest.raises(ConfigError, match="not a stable-baselines3 policy"):
+        evaluate(eval_suite(tmp_path / "c", broken), progress_factory=Progress())
+    with pytest.raises(ConfigError, match="substeps=8"):  # trained with the paper's 0.1 s control step
+        evaluate(eval_suite(tmp_path / "d", trained_policy, substeps=1), progress_factory=Progress())
+    for name in ("a", "b", "c", "d"):
+        assert not (tmp_path / name / "episodes.jsonl").exists()
+
+
+@pytest.mark.metaworld
+def test_ppo_benchmark_reports_training_and_physics_rates():
+    from clipft.bench import measure_ppo
+
+    result = measure_ppo(envs=2, updates=1, epochs=1, tasks="window-close", update_steps=200, substeps=2)
+    for key in ("physics_only_steps_per_s", "rollout_steps_per_s", "training_steps_per_s", "full_run_minutes"):
+        assert result[key] > 0, key
+    assert result["full_run_steps"] == 3000 * 500
