@@ -41,6 +41,7 @@ bench: install
 	$(VENV)/bin/clipft bench collect
 	$(VENV)/bin/clipft bench train
 	$(VENV)/bin/clipft bench eval
+	$(VENV)/bin/clipft bench ppo
 
 lint: install
 	$(VENV)/bin/ruff check clipft tests

@@ -278,7 +278,9 @@ def bench_train_main(argv: list[str]) -> int:
     return 0
 
 
-def measure_eval(architecture: str, task_name: str, trials: int, steps: int, image_size: int = 224) -> dict:
+def measure_eval(
+    architecture: str, task_name: str, trials: int, steps: int, image_size: int = 224, substeps: int = 8
+) -> dict:
     """Closed-loop control steps/s with a CLIP scorer beside its two bounds, in one process.
 
     Render + physics only: the same K lockstep scenes stepped with random commands and rendered
@@ -305,7 +307,7 @@ def measure_eval(architecture: str, task_name: str, trials: int, steps: int, ima
     model_config = ModelConfig(architecture=architecture)
     scorer = ClipScorer(model_config, task.t1, task.t2, loaded=load_model(model_config))
 
-    world = MetaWorldWorld(task, trials, image_size=image_size, render=True, steps=steps + 10)
+    world = MetaWorldWorld(task, trials, image_size=image_size, render=True, steps=steps + 10, substeps=substeps)
     observation = world.reset(variations)
     start = time.perf_counter()
     for _ in range(steps):
@@ -324,7 +326,7 @@ def measure_eval(architecture: str, task_name: str, trials: int, steps: int, ima
     full = trials * steps / (time.perf_counter() - start)
     world.close()
 
-    goal_world = MetaWorldWorld(task, trials, render=False, steps=10 * steps + 10)
+    goal_world = MetaWorldWorld(task, trials, render=False, steps=10 * steps + 10, substeps=substeps)
     start = time.perf_counter()
     run_trials(goal_world, GoalScorer(), variations, 10 * steps, task.success_distance, ControllerConfig(), rng)
     goal = trials * 10 * steps / (time.perf_counter() - start)
@@ -332,6 +334,7 @@ def measure_eval(architecture: str, task_name: str, trials: int, steps: int, ima
     return {
         "architecture": architecture,
         "trials_in_lockstep": trials,
+        "substeps": substeps,
         "render_physics_steps_per_s": render_physics,
         "encoder_only_images_per_s": encoder_only,
         "control_steps_per_s": full,
@@ -357,6 +360,7 @@ def bench_eval_main(argv: list[str]) -> int:
         "--steps", type=int, default=0, help="timed control steps per measurement (0: 60 for tiny models, 10 otherwise)"
     )
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
+    parser.add_argument("--substeps", type=int, default=8, help="MetaWorld steps per control step (eval's default 8)")
     parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     import torch
@@ -365,13 +369,13 @@ def bench_eval_main(argv: list[str]) -> int:
         torch.set_num_threads(args.threads)
     total = protocol_control_steps()
     print(
-        f"clipft bench eval: {args.task}, {args.trials} trials in lockstep, 224x224 camera, "
+        f"clipft bench eval: {args.task}, {args.trials} trials in lockstep, 224x224 camera, {args.substeps} substeps, "
         f"{torch.get_num_threads()} torch threads, {os.cpu_count()} CPUs"
     )
     results = []
     for architecture in args.architectures.split(","):
         steps = args.steps or (60 if architecture.startswith("clipft-tiny") else 10)
-        result = measure_eval(architecture, args.task, args.trials, steps)
+        result = measure_eval(architecture, args.task, args.trials, steps, substeps=args.substeps)
         result["over_render_physics"] = result["control_steps_per_s"] / result["render_physics_steps_per_s"]
         result["over_encoder_only"] = result["control_steps_per_s"] / result["encoder_only_images_per_s"]
         result["protocol_hours_one_process"] = total / result["control_steps_per_s"] / 3600

@@ -5,6 +5,7 @@ trials: 5
 steps: 0
 seed: 0
 lockstep: 5
+threads: 1
 substeps: 8
 camera: corner4
 image_size: 224

@@ -1,5 +1,6 @@
 # Run: clipft train recipes/tiny-multitask.yaml && clipft eval eval/tiny-finetune.yaml
-# Goal oracle beside clipft's tiny model fine-tuned by recipes/tiny-multitask.yaml (Tables 4 and 5).
+# Goal oracle, the signal-free controller and clipft's tiny model fine-tuned by recipes/tiny-multitask.yaml,
+# with the paper's controller and with its signal used only within 3 cm of the handle (Tables 4 and 5).
 tasks: all
 trials: 100
 steps: 0
@@ -12,11 +13,19 @@ output: outputs/eval/tiny-finetune
 scorers:
 - name: Goal
   kind: goal
+- name: No signal
+  kind: none
 - name: tiny (finetune)
   kind: clip
   model:
     architecture: clipft-tiny-p16-112
     pretrained: local-dir:outputs/runs/tiny-multitask/export
+- name: tiny, signal within 3 cm
+  kind: clip
+  model:
+    architecture: clipft-tiny-p16-112
+    pretrained: local-dir:outputs/runs/tiny-multitask/export
+  signal_radius: 0.03
 text_accuracy_datasets:
 - outputs/datasets/metaworld-6task-heldout/drawer-close
 - outputs/datasets/metaworld-6task-heldout/drawer-open

@@ -19,3 +19,4 @@ warmup_steps: 40
 eval_every: 100
 checkpoint_every: 100
 seed: 0
+threads: 1

@@ -2,7 +2,7 @@
 # clipft's ~8M-parameter ViT from scratch on the six MetaWorld tasks; sized for a 2-core CPU (under an hour).
 output: outputs/runs/tiny-multitask
 model:
-  architecture: clipft-tiny-p32-224
+  architecture: clipft-tiny-p16-112
   pretrained: ""
 data:
   datasets:
@@ -14,7 +14,6 @@ data:
   - outputs/datasets/metaworld-6task/window-open
   validation_fraction: 0.1
   validation_pairs: 2000
-  frame_stride: 2
 steps: 2000
 pairs_per_step: 64
 learning_rate: 0.0005
@@ -22,5 +21,5 @@ weight_decay: 0.1
 warmup_steps: 100
 eval_every: 250
 checkpoint_every: 250
-threads: 1
+threads: 2
 seed: 0
