@@ -185,3 +185,6 @@ def test_evaluating_an_export_records_the_tables_in_its_model_card(datasets, tmp
     card = (result.export / "README.md").read_text()
     section = card[card.index("## Evaluation") : card.index("## Training config")]
     assert "### eval-smoke" in section and "| drawer-open |" in section and "tiny near" in section
+    suite.output, suite.record_in_model_card = str(tmp_path / "scratch"), False
+    assert "model_cards" not in evaluate(suite, progress_factory=Progress())
+    assert "scratch" not in (result.export / "README.md").read_text()

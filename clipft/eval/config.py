@@ -76,6 +76,8 @@ class EvalConfig:
     threads: int = 0
     """torch intra-op threads of the CLIP scorers (0: torch's default; each --workers process uses 1).
     On a machine shared with other jobs, 1 avoids oversubscribed cores."""
+    record_in_model_card: bool = True
+    """Add the tables to the model card of every clipft export scored (export/evaluations/)."""
     gif: bool = False
     """Also save a GIF of trial 0 of every task and scorer (gif_<task>_<scorer>.gif)."""
     gif_every: int = 5

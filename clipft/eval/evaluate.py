@@ -353,7 +353,7 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
         results["text_accuracy"] = text_accuracy_table(cfg, tasks, loaded)
     write_outputs(output, cfg, tasks, results, episodes_path)
     results["complete"] = not stop
-    if results["complete"] and cfg.shard_index_and_count()[1] == 1:
+    if results["complete"] and cfg.record_in_model_card and cfg.shard_index_and_count()[1] == 1:
         results["model_cards"] = [str(path) for path in record_in_model_cards(cfg, output)]
     return results
 
@@ -410,7 +410,7 @@ def merge_evaluations(shards: list[Path], output: Path) -> dict:
     write_outputs(output, cfg, tasks, results, episodes_path)
     expected = len(tasks) * len(cfg.scorers) * cfg.trials
     results["complete"] = len(seen) == expected
-    if results["complete"]:
+    if results["complete"] and cfg.record_in_model_card:
         results["model_cards"] = [str(path) for path in record_in_model_cards(cfg, output)]
     results["missing_trials"] = expected - len(seen)
     return results
