@@ -18,7 +18,6 @@ import queue
 import shutil
 import signal
 import threading
-import time
 import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -38,7 +37,7 @@ from clipft.collect.dataset import (
     sampled_image_statistics,
     write_card,
 )
-from clipft.interrupt import StopRequest
+from clipft.interrupt import StopRequest, supervise
 from clipft.tasks import TaskSpec
 
 SHARDS_FOLDER = ".shards"
@@ -315,13 +314,8 @@ def _collect_parallel(
         process.start()
         processes.append(process)
     try:
-        while any(process.is_alive() for process in processes):
-            _drain(queue, progress)
-            time.sleep(0.1)
+        supervise(processes, queue, progress)
     finally:
-        for process in processes:
-            process.join()
-        _drain(queue, progress)
         for task in tasks:
             root = cfg.task_root(task)
             _merge_leftover_shards(task, root, _shard_folder(cfg, task), targets[task.name])
@@ -334,14 +328,6 @@ def _collect_parallel(
         raise RuntimeError(
             f"{len(failed)} collection worker(s) failed (exit codes {failed}); their completed rollouts were kept in {cfg.output}"
         )
-
-
-def _drain(queue, progress) -> None:
-    while True:
-        try:
-            progress.update(queue.get_nowait())
-        except Exception:  # queue.Empty
-            return
 
 
 def _merge_leftover_shards(task: TaskSpec, root: Path, shard_folder: Path, target: int) -> None:

@@ -96,14 +96,7 @@ class CollectConfig:
         return resolve_tasks(self.task, self.t1, self.t2)
 
     def shard_index_and_count(self) -> tuple[int, int]:
-        try:
-            index_text, count_text = self.shard.split("/")
-            index, count = int(index_text), int(count_text)
-        except ValueError:
-            raise ConfigError(f"--shard must look like i/N with integers (e.g. 0/2), got {self.shard!r}") from None
-        if count < 1 or not 0 <= index < count:
-            raise ConfigError(f"--shard i/N needs N >= 1 and 0 <= i < N, got {self.shard!r}")
-        return index, count
+        return parse_shard(self.shard)
 
     def task_root(self, task: TaskSpec) -> Path:
         return Path(self.output) / task.name
@@ -132,6 +125,18 @@ class CollectConfig:
         self.shard_index_and_count()
         self.behaviour.validate()
         check_writable(Path(self.output))
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """``--shard i/N`` as (i, N), or a ConfigError saying what is accepted."""
+    try:
+        index_text, count_text = text.split("/")
+        index, count = int(index_text), int(count_text)
+    except ValueError:
+        raise ConfigError(f"--shard must look like i/N with integers (e.g. 0/2), got {text!r}") from None
+    if count < 1 or not 0 <= index < count:
+        raise ConfigError(f"--shard i/N needs N >= 1 and 0 <= i < N, got {text!r}")
+    return index, count
 
 
 def check_writable(folder: Path) -> None:

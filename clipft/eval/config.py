@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from clipft.collect.config import Camera, ConfigError
+from clipft.collect.config import Camera, ConfigError, parse_shard
 from clipft.control.controller import ControllerConfig
 from clipft.models import ModelConfig
 from clipft.tasks import resolve_tasks
@@ -110,14 +110,7 @@ class EvalConfig:
         self.controller.validate()
 
     def shard_index_and_count(self) -> tuple[int, int]:
-        try:
-            index_text, count_text = self.shard.split("/")
-            index, count = int(index_text), int(count_text)
-        except ValueError:
-            raise ConfigError(f"--shard must look like i/N with integers (e.g. 0/2), got {self.shard!r}") from None
-        if count < 1 or not 0 <= index < count:
-            raise ConfigError(f"--shard i/N needs N >= 1 and 0 <= i < N, got {self.shard!r}")
-        return index, count
+        return parse_shard(self.shard)
 
     def shard_trials(self) -> list[int]:
         """The trial numbers this shard runs."""

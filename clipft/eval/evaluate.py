@@ -231,18 +231,11 @@ def _worker_main(cfg: EvalConfig, batches: list[TrialBatch], worker: int, event,
     run_batches(cfg, batches, loaded, folder / f"worker-{worker}.jsonl", StopRequest(event), queue.put)
 
 
-def _drain(queue, progress) -> None:
-    while True:
-        try:
-            progress.update(queue.get_nowait())
-        except Exception:  # queue.Empty
-            return
-
-
 def _run_parallel(cfg: EvalConfig, batches: list[TrialBatch], episodes_path: Path, stop: StopRequest, progress) -> None:
     """Deal the batches out to ``cfg.workers`` processes; fold their records into ``episodes_path``."""
     import multiprocessing
-    import time
+
+    from clipft.interrupt import supervise
 
     folder = Path(cfg.output) / WORKERS
     folder.mkdir(exist_ok=True)
@@ -256,13 +249,8 @@ def _run_parallel(cfg: EvalConfig, batches: list[TrialBatch], episodes_path: Pat
             process.start()
             processes.append(process)
     try:
-        while any(process.is_alive() for process in processes):
-            _drain(queue, progress)
-            time.sleep(0.1)
+        supervise(processes, queue, progress)
     finally:
-        for process in processes:
-            process.join()
-        _drain(queue, progress)
         absorb_worker_records(Path(cfg.output), episodes_path)
     failed = [process.exitcode for process in processes if process.exitcode != 0]
     if failed:
