@@ -24,7 +24,6 @@ installed), which ``clipft eval`` takes as a column (``kind: ppo``).
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import math
@@ -48,6 +47,7 @@ from clipft.collect.config import ConfigError
 from clipft.interrupt import StopRequest
 from clipft.sim.metaworld_scene import VARIATIONS_PER_SEED, MetaWorldScene, Observation, Variation, load_simulator
 from clipft.tasks import TaskSpec, resolve_tasks
+from clipft.train.trainer import metrics_to_csv
 
 POLICY = "policy.zip"
 CHECKPOINTS = "checkpoints"
@@ -398,18 +398,6 @@ def save_checkpoint(model: PaperPPO, run: Path, state: dict, keep: int) -> Path:
     return folder
 
 
-def metrics_to_csv(run: Path) -> Path:
-    """metrics.jsonl -> metrics.csv (one column per key seen)."""
-    rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines() if line.strip()]
-    columns = sorted({key for row in rows for key in row}, key=lambda key: (key not in ("update", "episodes"), key))
-    path = run / "metrics.csv"
-    with path.open("w", newline="") as stream:
-        writer = csv.DictWriter(stream, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
-    return path
-
-
 def _torch_seed(seed: int, episodes: int) -> int:
     return (seed * 1_000_003 + episodes) % (2**31)
 
@@ -496,7 +484,7 @@ def train_ppo(cfg: PPOConfig, progress_factory=None) -> PPOResult:
     progress.close()
     env.close()
     if (run / METRICS).is_file():
-        metrics_to_csv(run)
+        metrics_to_csv(run, leading=("update", "episodes"))
     complete = state["episodes"] >= cfg.episodes
     policy = None
     if complete:

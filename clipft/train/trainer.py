@@ -453,10 +453,10 @@ def save_checkpoint(accelerator, run: Path, step: int, keep: int) -> Path:
     return folder
 
 
-def metrics_to_csv(run: Path) -> Path:
-    """metrics.jsonl -> metrics.csv (one column per key seen)."""
+def metrics_to_csv(run: Path, leading: tuple[str, ...] = ("step",)) -> Path:
+    """metrics.jsonl -> metrics.csv (one column per key seen; the ``leading`` keys first)."""
     rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines() if line.strip()]
-    columns = sorted({key for row in rows for key in row}, key=lambda key: (key != "step", key))
+    columns = sorted({key for row in rows for key in row}, key=lambda key: (key not in leading, key))
     path = run / "metrics.csv"
     with path.open("w", newline="") as stream:
         writer = csv.DictWriter(stream, fieldnames=columns)
