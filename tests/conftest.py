@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
+# Every LeRobotDataset opened copies its parquet files into the datasets cache (one new entry per
+# temporary dataset): keep the tests' copies in a folder of their own, removed when pytest exits.
+_DATASETS_CACHE = tempfile.mkdtemp(prefix="clipft-tests-hf-datasets-")
+os.environ["HF_DATASETS_CACHE"] = _DATASETS_CACHE
+atexit.register(shutil.rmtree, _DATASETS_CACHE, ignore_errors=True)
 
 from dataclasses import dataclass  # noqa: E402
 

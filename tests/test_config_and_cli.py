@@ -1,5 +1,6 @@
 """Config validation, YAML specs, flag parsing and CLI error paths (nothing written on error)."""
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -152,14 +153,27 @@ def test_missing_gl_backend_names_the_fix_and_writes_nothing(tmp_path):
     assert not output.exists()
 
 
-def test_every_eval_suite_parses_and_validates():
+def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
     from clipft.eval.config import EvalConfig
 
     suites = sorted((REPO / "eval").rglob("*.yaml"))
-    assert [path.name for path in suites] == ["demo.yaml", "paper-sim.yaml", "tiny-finetune.yaml"]
+    assert [path.name for path in suites] == ["demo.yaml", "paper-sim.yaml", "table4.yaml", "tiny-finetune.yaml"]
+    policy = tmp_path / "policy.zip"
+    policy.write_bytes(b"")
     for suite in suites:
         assert suite.read_text().splitlines()[0].startswith("# Run: "), suite
-        _parse_config(EvalConfig, [str(suite)]).validate()
+        config = _parse_config(EvalConfig, [str(suite)])
+        # a PPO column needs its trained policy on disk: stand one in for the suite check
+        config.scorers = [
+            dataclasses.replace(scorer, policy=str(policy)) if scorer.kind == "ppo" else scorer
+            for scorer in config.scorers
+        ]
+        config.validate()
+    table4 = _parse_config(EvalConfig, [str(REPO / "eval" / "table4.yaml")])
+    assert [scorer.kind for scorer in table4.scorers] == ["ppo", "goal", "none", "clip"]
+    monkeypatch.chdir(tmp_path)  # where no PPO run was trained
+    with pytest.raises(ConfigError, match="policy"):
+        table4.validate()
     with pytest.raises(ConfigError, match="i/N"):
         _parse_config(EvalConfig, [str(REPO / "eval" / "paper-sim.yaml"), "--shard=2/2"]).validate()
     demo = _parse_config(EvalConfig, [str(REPO / "eval" / "demo.yaml")])
