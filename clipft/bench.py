@@ -294,7 +294,7 @@ def measure_eval(
     from clipft.control.clip_scorer import ClipScorer, preprocess_images
     from clipft.control.closed_loop import GoalScorer, run_trials
     from clipft.control.controller import ControllerConfig
-    from clipft.control.metaworld_world import MetaWorldWorld
+    from clipft.control.sim_world import SimWorld
     from clipft.models import ModelConfig, load_model
     from clipft.sim.metaworld_scene import Variation
     from clipft.tasks import resolve_tasks
@@ -307,7 +307,7 @@ def measure_eval(
     model_config = ModelConfig(architecture=architecture)
     scorer = ClipScorer(model_config, task.t1, task.t2, loaded=load_model(model_config))
 
-    world = MetaWorldWorld(task, trials, image_size=image_size, render=True, steps=steps + 10, substeps=substeps)
+    world = SimWorld(task, trials, image_size=image_size, render=True, steps=steps + 10, substeps=substeps)
     observation = world.reset(variations)
     start = time.perf_counter()
     for _ in range(steps):
@@ -326,7 +326,7 @@ def measure_eval(
     full = trials * steps / (time.perf_counter() - start)
     world.close()
 
-    goal_world = MetaWorldWorld(task, trials, render=False, steps=10 * steps + 10, substeps=substeps)
+    goal_world = SimWorld(task, trials, render=False, steps=10 * steps + 10, substeps=substeps)
     start = time.perf_counter()
     run_trials(goal_world, GoalScorer(), variations, 10 * steps, task.success_distance, ControllerConfig(), rng)
     goal = trials * 10 * steps / (time.perf_counter() - start)

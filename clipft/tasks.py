@@ -38,6 +38,19 @@ class TaskSpec:
     """MetaWorld scripted-policy class that moves the handle towards the goal."""
     reverse_expert: str | None
     """Scripted-policy class that moves the handle back, away from the goal."""
+    simulator: str = "metaworld"
+    """``metaworld`` (a MetaWorld v3 environment) or ``rearrange`` (clipft's own scenes, clipft.sim.rearrange)."""
+    controller_defaults: tuple[tuple[str, float | bool], ...] = ()
+    """The task's own controller gains (paper section 5.2), used where a suite leaves the controller at its defaults."""
+    goal_signal: str = "per_axis"
+    """How the Goal oracle scores a move: ``per_axis`` (the paper's eq., robot axes = world axes) or
+    ``scalar`` (the decrease of the squared distance, the same for every input: a base whose
+    inputs are velocities along its heading and about its axis)."""
+    eval_positions: int = 0
+    """Initial positions of an evaluation: trial k starts from position k mod this (0: each trial its own)."""
+
+    def controller_overrides(self) -> dict[str, float | bool]:
+        return dict(self.controller_defaults)
 
     def success_distance_of(self, handle_to_target: tuple[float, float, float]) -> float:
         """The paper's success distance: the norm of the offset along ``success_axes``."""
@@ -84,6 +97,43 @@ PAPER_TASKS: dict[str, TaskSpec] = {
 }
 """The six tasks of the paper's multitask simulation (section 4), in the paper's order."""
 
+REARRANGE_TASKS: dict[str, TaskSpec] = {
+    "chair-rearrangement": TaskSpec(
+        name="chair-rearrangement",
+        env_id="chair-rearrangement",
+        t1="place a green chair under the table",
+        t2="place a green chair away from the table",
+        success_distance=0.0,  # the scene's distance is how far outside the table's edge the chair is
+        success_axes=(0, 1),
+        episode_steps=200,
+        expert="clipft:RearrangeExpert",
+        reverse_expert="clipft:RearrangeExpert",
+        simulator="rearrange",
+        # paper 5.2: c = 0.1 (m/s and rad/s); the robot carries the object, so no approach term or stuck escape
+        controller_defaults=(("c", 0.1), ("approach", False), ("stuck_escape", False)),
+        goal_signal="scalar",
+        eval_positions=5,
+    ),
+    "box-rearrangement": TaskSpec(
+        name="box-rearrangement",
+        env_id="box-rearrangement",
+        t1="place a red box next to the yellow box",
+        t2="place a red box away from the yellow box",
+        success_distance=0.05,
+        success_axes=(0, 1),
+        episode_steps=50,
+        expert="clipft:RearrangeExpert",
+        reverse_expert="clipft:RearrangeExpert",
+        simulator="rearrange",
+        controller_defaults=(("c", 0.02), ("approach", False), ("stuck_escape", False)),
+        eval_positions=5,
+    ),
+}
+"""Simulated twins of the paper's real-robot tasks (section 5, Table 6 texts), clipft's own scenes."""
+
+TASKS: dict[str, TaskSpec] = {**PAPER_TASKS, **REARRANGE_TASKS}
+"""Every task with a name: ``--task all`` selects the paper's six MetaWorld tasks."""
+
 
 class TaskError(ValueError):
     """A task name or task definition that cannot be used."""
@@ -125,9 +175,7 @@ def resolve_tasks(selection: str, t1: str | None = None, t2: str | None = None) 
     """
     names = [part.strip() for part in selection.split(",") if part.strip()]
     if not names:
-        raise TaskError(
-            f"--task is empty; give one of: all, {', '.join(PAPER_TASKS)}, or a MetaWorld v3 id with --t1/--t2"
-        )
+        raise TaskError(f"--task is empty; give one of: all, {', '.join(TASKS)}, or a MetaWorld v3 id with --t1/--t2")
     if names == ["all"]:
         names = list(PAPER_TASKS)
     if len(set(names)) != len(names):
@@ -138,19 +186,19 @@ def resolve_tasks(selection: str, t1: str | None = None, t2: str | None = None) 
     tasks = []
     for name in names:
         short = name[: -len("-v3")] if name.endswith("-v3") and name[: -len("-v3")] in PAPER_TASKS else name
-        if short in PAPER_TASKS and not texts_given:
-            tasks.append(PAPER_TASKS[short])
+        if short in TASKS and not texts_given:
+            tasks.append(TASKS[short])
         elif texts_given:
             if t1 is None or t2 is None:
                 raise TaskError(f"task {name!r}: give both --t1 and --t2")
-            base = PAPER_TASKS.get(short)
+            base = TASKS.get(short)
             if base is not None:  # the paper's task with user texts: keep its success rule
                 tasks.append(TaskSpec(**{**base.__dict__, "t1": t1.strip(), "t2": t2.strip()}))
             else:
                 tasks.append(custom_task(name if name.endswith("-v3") else f"{name}-v3", t1, t2))
         else:
             raise TaskError(
-                f"unknown task {name!r}; valid tasks: all, {', '.join(PAPER_TASKS)}; "
+                f"unknown task {name!r}; valid tasks: all, {', '.join(TASKS)}; "
                 "any other MetaWorld v3 task needs its id and texts: --task ID-v3 --t1 TEXT --t2 TEXT"
             )
     return tasks

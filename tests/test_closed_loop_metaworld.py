@@ -5,7 +5,7 @@ import pytest
 
 from clipft.control.closed_loop import GoalScorer, run_trials
 from clipft.control.controller import ControllerConfig
-from clipft.control.metaworld_world import MetaWorldWorld
+from clipft.control.sim_world import SimWorld
 from clipft.sim.metaworld_scene import Variation
 from clipft.tasks import PAPER_TASKS
 
@@ -14,7 +14,7 @@ pytestmark = pytest.mark.metaworld
 
 def two_trials(task, scorer, steps, config, **world_options):
     """Trials on variations 0 and 1 of MT1 seed 0, the world closed afterwards."""
-    world = MetaWorldWorld(task, trials=2, steps=steps, **world_options)
+    world = SimWorld(task, trials=2, steps=steps, **world_options)
     try:
         return run_trials(
             world,
@@ -62,7 +62,7 @@ def test_substeps_hold_the_command_for_that_many_metaworld_steps():
     task = PAPER_TASKS["drawer-open"]
     moved = {}
     for substeps in (1, 4):
-        world = MetaWorldWorld(task, trials=1, render=False, steps=10, substeps=substeps)
+        world = SimWorld(task, trials=1, render=False, steps=10, substeps=substeps)
         try:
             start = world.reset([Variation(0, 0)]).robot[0]
             world.act(np.array([[0.0, 0.0, 1.0]]))  # up: nothing in the way

@@ -157,7 +157,13 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
     from clipft.eval.config import EvalConfig
 
     suites = sorted((REPO / "eval").rglob("*.yaml"))
-    assert [path.name for path in suites] == ["demo.yaml", "paper-sim.yaml", "table4.yaml", "tiny-finetune.yaml"]
+    assert [path.name for path in suites] == [
+        "demo.yaml",
+        "paper-sim.yaml",
+        "rearrange-sim.yaml",
+        "table4.yaml",
+        "tiny-finetune.yaml",
+    ]
     policy = tmp_path / "policy.zip"
     policy.write_bytes(b"")
     for suite in suites:

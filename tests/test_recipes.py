@@ -14,7 +14,13 @@ REPO = Path(__file__).resolve().parents[1]
 
 def test_every_recipe_parses_and_validates():
     recipes = sorted(path for path in (REPO / "recipes").rglob("*.yaml") if "baselines" not in path.parts)
-    assert [path.name for path in recipes] == ["demo.yaml", "multitask.yaml", "smoke.yaml", "tiny-multitask.yaml"]
+    assert [path.name for path in recipes] == [
+        "demo.yaml",
+        "multitask.yaml",
+        "smoke.yaml",
+        "tiny-multitask.yaml",
+        "tiny-rearrange.yaml",
+    ]
     for recipe in recipes:
         assert recipe.read_text().splitlines()[0].startswith("# Run: "), recipe
         config = _parse_config(TrainConfig, [str(recipe)])

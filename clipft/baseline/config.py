@@ -78,7 +78,9 @@ class PPOConfig:
     """Continue the run in output from its latest checkpoint (model, optimizer, step and episode counts)."""
 
     def validate(self) -> None:
-        resolve_tasks(self.tasks)
+        others = [task.name for task in resolve_tasks(self.tasks) if task.simulator != "metaworld"]
+        if others:
+            raise ConfigError(f"tasks: the PPO baseline trains on MetaWorld tasks only, not {', '.join(others)}")
         for name in (
             "episodes",
             "episode_steps",

@@ -5,7 +5,7 @@ One policy learns the six MetaWorld tasks. Its input is the paper's
 ``cfg.tasks``) over the task count N, the handle and end-effector (hand) positions now and one
 control step before (the same as now at the first step); the handle's target is not an input.
 The action is MetaWorld's xyz command in [-1, 1] with the gripper held closed (+1), exactly what
-the randomized controller commands through ``MetaWorldWorld``, held for ``substeps`` MetaWorld
+the randomized controller commands through ``SimWorld``, held for ``substeps`` MetaWorld
 steps (8: the paper's 0.1 s control step) by the same ``MetaWorldScene.step``. The reward is
 MetaWorld's, of the state a control step ends in (its last MetaWorld step), where the
 observation and success are taken too.
@@ -160,7 +160,7 @@ class MultiTaskEnv(gym.Env):
 
     def step(self, action):
         command = np.clip(np.asarray(action, dtype=np.float64).reshape(3), -1.0, 1.0)
-        # one control step: the action held for substeps MetaWorld steps, as MetaWorldWorld.act
+        # one control step: the action held for substeps MetaWorld steps, as SimWorld.act
         observation, info = self._scene.step(np.append(command, GRIPPER_CLOSED), self.substeps)
         reward = float(info["unscaled_reward"])  # what env.step returned for the last MetaWorld step
         inputs = self._inputs(observation)
@@ -534,7 +534,7 @@ def check_policy(path: str | Path, task_names: list[str], substeps: int = 1) -> 
 def run_policy_trials(
     policy, task: TaskSpec, variations: list[Variation], steps: int, stop=None, substeps: int | None = None
 ):
-    """K trials of the policy (deterministic: the Gaussian's mean) in a MetaWorldWorld, no rendering.
+    """K trials of the policy (deterministic: the Gaussian's mean) in a SimWorld, no rendering.
 
     ``steps`` control steps of ``substeps`` MetaWorld steps each (None: the policy's training value).
 
@@ -542,14 +542,14 @@ def run_policy_trials(
     (None if ``stop`` was raised). ``policy`` is a loaded PaperPPO or a path.
     """
     from clipft.control.closed_loop import TrialRecords
-    from clipft.control.metaworld_world import MetaWorldWorld
+    from clipft.control.sim_world import SimWorld
 
     if not isinstance(policy, PPO):
         policy = load_policy(policy)
     trained = policy.clipft_meta["tasks"]
     number = trained.index(task.name) + 1
     substeps = policy.clipft_meta.get("substeps", 1) if substeps is None else substeps
-    world = MetaWorldWorld(task, len(variations), render=False, steps=steps, substeps=substeps)
+    world = SimWorld(task, len(variations), render=False, steps=steps, substeps=substeps)
     try:
         observation = world.reset(variations)
         before = observation

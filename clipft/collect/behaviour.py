@@ -24,9 +24,14 @@ from clipft.sim.metaworld_scene import Observation
 from clipft.tasks import TaskSpec
 
 
-def _load_policy(class_name: str | None):
+def _load_policy(class_name: str | None, task: TaskSpec):
+    """A MetaWorld scripted policy by class name, or ``clipft:RearrangeExpert`` for clipft's own scenes."""
     if class_name is None:
         return None
+    if class_name == "clipft:RearrangeExpert":
+        from clipft.sim.rearrange import RearrangeExpert
+
+        return RearrangeExpert(task.name)
     import metaworld.policies
 
     policy_class = getattr(metaworld.policies, class_name, None)
@@ -40,8 +45,8 @@ class BehaviourPolicy:
         self.task = task
         self.rng = rng
         self.config = config or BehaviourConfig()
-        self._towards = _load_policy(task.expert)
-        self._away = _load_policy(task.reverse_expert)
+        self._towards = _load_policy(task.expert, task)
+        self._away = _load_policy(task.reverse_expert, task)
         self._axes = list(task.success_axes)
         self.reset(None)
 
@@ -90,7 +95,12 @@ class BehaviourPolicy:
         ):
             self._switch()
         self._phase_steps += 1
-        self._retreating = self._retreating and self._phase_steps <= config.phase_step_limit // 4
+        # the hand lets go of the handle by rising (MetaWorld); a robot that carries its object never lets go
+        self._retreating = (
+            self._retreating
+            and self.task.simulator == "metaworld"
+            and self._phase_steps <= config.phase_step_limit // 4
+        )
 
         if self._retreating and observation.robot_position[2] < observation.object_position[2] + config.retreat_height:
             action = np.array([0.0, 0.0, 1.0, 1.0])

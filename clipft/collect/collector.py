@@ -188,12 +188,12 @@ def fill_dataset(
     (the rollout in progress is dropped; resuming re-runs it from its seed). Returns the
     number of samples in the dataset.
     """
-    from clipft.sim.metaworld_scene import MetaWorldScene
+    from clipft.sim.scenes import make_scene
 
     stored, _ = stored_rollouts(root)
     if stored >= target:
         return stored
-    scene = MetaWorldScene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps)
+    scene = make_scene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps)
     created = not root.exists()
     dataset = create_dataset(root, task, cfg.image_size) if created else open_dataset(root, task)
     meta = DatasetMeta.read(root) if (root / "meta" / "clipft.json").exists() else DatasetMeta.for_task(task, cfg)
@@ -419,15 +419,15 @@ def _check_tasks_exist(tasks: list[TaskSpec]) -> None:
 
     known = set(metaworld_task_ids())
     for task in tasks:
-        if task.env_id not in known:
+        if task.simulator == "metaworld" and task.env_id not in known:
             raise ConfigError(f"{task.env_id!r} is not a MetaWorld v3 task; known ids: {', '.join(sorted(known))}")
 
 
 def _check_render_backend(task: TaskSpec, cfg: CollectConfig) -> None:
     """Open (and close) one renderer before anything is written, so a missing GL fails first."""
-    from clipft.sim.metaworld_scene import MetaWorldScene
+    from clipft.sim.scenes import make_scene
 
-    scene = MetaWorldScene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps)
+    scene = make_scene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps)
     try:
         scene.open_renderer()
     finally:

@@ -72,6 +72,21 @@ FEATURE_DOCS = {
 }
 
 
+REARRANGE_FEATURE_DOCS = {
+    "observation.state": "robot position x, y, z in metres (the robot carries the object: = object_position) and 1.0",
+    "action": "behaviour-policy command in [-1, 1] x the robot's limit: box (dx, dy) x 0.05 m; chair base "
+    "(linear, angular velocity) x (0.5 m/s, 1 rad/s); then two unused entries",
+    "robot_position": "robot position, m (the paper's assumption: the object's own, it is rigidly attached)",
+    "object_position": "object position (red box; chair, 0.25 m ahead of the base's axle), m",
+    "target_position": "the object's goal (next to the yellow box; the table's centre), m",
+    "y": "the paper's label y[k] = -||r_o - x_o[k]|| (object-to-goal distance, negated), m",
+    "success_distance": "box: distance to the adjacent position; chair: how far outside the table's edge, m",
+    "success": "success_distance <= the task's tolerance (box 0.05 m; chair 0: inside the table's edge)",
+    "metaworld_success": "the scene's own success flag (the same rule)",
+}
+"""Where clipft's rearrangement scenes (clipft.sim.rearrange) differ from ``FEATURE_DOCS``."""
+
+
 class PngWriter:
     """Threaded PNG writer with LeRobot's image-writer interface, at zlib level 1.
 
@@ -180,7 +195,9 @@ class DatasetMeta:
 
 def repo_id_for(task_name: str) -> str:
     """Local LeRobot repo id of a task's dataset (the Hub id is chosen at push time)."""
-    return f"clipft/metaworld-{task_name}"
+    from clipft.tasks import REARRANGE_TASKS
+
+    return f"clipft/sim-{task_name}" if task_name in REARRANGE_TASKS else f"clipft/metaworld-{task_name}"
 
 
 def create_dataset(root: Path, task: TaskSpec, image_size: int):
@@ -293,7 +310,12 @@ def write_card(root: Path, meta: DatasetMeta, total_frames: int, total_episodes:
     figure.savefig(histogram)
     plt.close(figure)
 
-    feature_rows = "\n".join(f"| `{key}` | {doc} |" for key, doc in FEATURE_DOCS.items())
+    from clipft.tasks import REARRANGE_TASKS
+
+    rearrange = meta.task in REARRANGE_TASKS
+    docs = {**FEATURE_DOCS, **REARRANGE_FEATURE_DOCS} if rearrange else FEATURE_DOCS
+    feature_rows = "\n".join(f"| `{key}` | {doc} |" for key, doc in docs.items())
+    source = "clipft's simulated twin of the paper's real-robot task" if rearrange else "MetaWorld's"
     spread = coverage_of(samples)
     coverage_rows = "\n".join(
         f"| {low:.3f} .. {high:.3f} | {towards_count} | {away_count} |"
@@ -309,18 +331,18 @@ task_categories:
 tags:
 - LeRobot
 - clipft
-- metaworld
+- {"clipft-sim" if rearrange else "metaworld"}
 configs:
 - config_name: default
   data_files: data/*/*.parquet
 ---
 
-# clipft MetaWorld dataset: {meta.task}
+# clipft {"simulated" if rearrange else "MetaWorld"} dataset: {meta.task}
 
-Thresholded (image, y) samples of MetaWorld's `{meta.env_id}` for fine-tuning CLIP on motions
+Thresholded (image, y) samples of {source} `{meta.env_id}` for fine-tuning CLIP on motions
 (paper: "CLIP feature-based randomized control using images and text for multiple tasks and
 robots", Algorithm 1). A sample at rollout step k is kept only when |y[k] - y[k-1]| > delta_y,
-with y = -||target - handle||.
+with y = -||target - object||.
 
 | | |
 |---|---|

@@ -31,10 +31,18 @@ class NullScorer:
 
 
 class GoalScorer:
-    """The paper's Goal oracle: -(|r_i - x_i,o[t]|^2 - |r_i - x_i,o[t-1]|^2) per axis."""
+    """The paper's Goal oracle: -(|r_i - x_i,o[t]|^2 - |r_i - x_i,o[t-1]|^2) per axis.
+
+    ``scalar=True``: the decrease of the whole squared distance, the same numerator for every
+    axis (as a CLIP scorer's R1 - R2 is), for robots whose controller axes are not world axes
+    (a wheeled base driven by linear and angular velocity).
+    """
 
     name = "Goal"
     needs_images = False
+
+    def __init__(self, scalar: bool = False):
+        self.scalar = scalar
 
     def reset(self, observation) -> None:
         self._object_before = observation.object.copy()
@@ -42,7 +50,7 @@ class GoalScorer:
     def signal(self, observation) -> np.ndarray:
         signal = goal_signal(observation.target, observation.object, self._object_before)
         self._object_before = observation.object.copy()
-        return signal
+        return signal.sum(axis=1) if self.scalar else signal
 
 
 @dataclass

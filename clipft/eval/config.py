@@ -84,7 +84,7 @@ class EvalConfig:
     """Control steps between GIF frames."""
 
     def validate(self) -> None:
-        resolve_tasks(self.tasks)
+        tasks = resolve_tasks(self.tasks)
         if self.trials < 1 or self.lockstep < 1 or self.steps < 0 or self.text_accuracy_pairs < 1:
             raise ConfigError("trials, lockstep and text_accuracy_pairs must be >= 1 and steps >= 0")
         if self.substeps < 1:
@@ -97,6 +97,11 @@ class EvalConfig:
         for scorer in self.scorers:
             if scorer.kind == "clip":
                 scorer.model.validate()
+            others = [task.name for task in tasks if task.simulator != "metaworld"]
+            if scorer.kind == "ppo" and others:
+                raise ConfigError(
+                    f"scorer {scorer.name!r}: the PPO baseline acts in MetaWorld tasks only, not {', '.join(others)}"
+                )
             if scorer.kind == "ppo" and not Path(scorer.policy).is_file():
                 raise ConfigError(
                     f"scorer {scorer.name!r}: policy {scorer.policy!r} is not a file; give the policy.zip "

@@ -31,14 +31,18 @@ EPISODES = "episodes.jsonl"
 WORKERS = ".workers"
 
 
-def trial_variation(seed: int, trial: int) -> Variation:
+def trial_variation(seed: int, trial: int, task: TaskSpec | None = None) -> Variation:
+    """The task variation of a trial; a task with ``eval_positions`` P starts trial k from position k mod P
+    (the paper's real-robot protocol: 5 initial positions x 6 trials)."""
+    if task is not None and task.eval_positions:
+        return Variation.for_episode(seed, trial % task.eval_positions)
     return Variation.for_episode(seed, trial)
 
 
 def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
     """The scorer of one column for one task; ``loaded`` maps CLIP scorer names to their loaded models."""
     if config.kind in ("goal", "none"):
-        scorer = GoalScorer() if config.kind == "goal" else NullScorer()
+        scorer = GoalScorer(scalar=task.goal_signal == "scalar") if config.kind == "goal" else NullScorer()
         scorer.name = config.name
         return scorer
     from clipft.control.clip_scorer import ClipScorer
@@ -124,11 +128,23 @@ def save_gif(path: Path, frames: list[np.ndarray], frame_ms: int = 100) -> None:
     partial.replace(path)
 
 
-def column_controller(cfg: EvalConfig, scorer: ScorerConfig):
-    """The suite's controller with the column's own overrides."""
+def column_controller(cfg: EvalConfig, scorer: ScorerConfig, task: TaskSpec | None = None):
+    """The suite's controller with the task's own gains where the suite left a field at its
+    default (e.g. c = 0.02 for box-rearrangement), then the column's own overrides."""
+    from clipft.control.controller import ControllerConfig
+
+    controller = cfg.controller
+    if task is not None and task.controller_defaults:
+        defaults = ControllerConfig()
+        kept = {
+            name: value
+            for name, value in task.controller_overrides().items()
+            if getattr(controller, name) == getattr(defaults, name)
+        }
+        controller = dataclasses.replace(controller, **kept)
     if scorer.signal_radius is None:
-        return cfg.controller
-    return dataclasses.replace(cfg.controller, signal_radius=scorer.signal_radius)
+        return controller
+    return dataclasses.replace(controller, signal_radius=scorer.signal_radius)
 
 
 def record_in_model_cards(cfg: EvalConfig, output: Path) -> list[Path]:
@@ -151,7 +167,7 @@ def record_in_model_cards(cfg: EvalConfig, output: Path) -> list[Path]:
 
 def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episodes_path: Path, stop, on_done) -> None:
     """Run the batches, appending one record per finished trial to ``episodes_path``."""
-    from clipft.control.metaworld_world import MetaWorldWorld
+    from clipft.control.sim_world import SimWorld
 
     tasks = {task.name: task for task in resolve_tasks(cfg.tasks)}
     scorer_configs = {scorer.name: scorer for scorer in cfg.scorers}
@@ -167,14 +183,14 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
 
             if batch.scorer not in scorers:
                 scorers[batch.scorer] = load_policy(scorer_configs[batch.scorer].policy)
-            variations = [trial_variation(cfg.seed, trial) for trial in batch.trials]
+            variations = [trial_variation(cfg.seed, trial, task) for trial in batch.trials]
             records = run_policy_trials(scorers[batch.scorer], task, variations, steps, stop, cfg.substeps)
         else:
             if key not in scorers:
                 scorers[key] = build_scorer(scorer_configs[batch.scorer], task, loaded)
             scorer = scorers[key]
             gif_row = batch.trials.index(0) if cfg.gif and 0 in batch.trials else None
-            world = MetaWorldWorld(
+            world = SimWorld(
                 task,
                 len(batch.trials),
                 camera=cfg.camera,
@@ -187,10 +203,10 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
                 records = run_trials(
                     world,
                     scorer,
-                    [trial_variation(cfg.seed, trial) for trial in batch.trials],
+                    [trial_variation(cfg.seed, trial, task) for trial in batch.trials],
                     steps,
                     task.success_distance,
-                    column_controller(cfg, scorer_configs[batch.scorer]),
+                    column_controller(cfg, scorer_configs[batch.scorer], task),
                     trial_rngs(cfg.seed, batch.task, batch.scorer, batch.trials),
                     stop,
                     frames_of=gif_row,
@@ -405,7 +421,7 @@ def merge_evaluations(shards: list[Path], output: Path) -> dict:
 
 
 def _episode_record(task: TaskSpec, scorer: str, trial: int, seed: int, steps: int, records, row: int) -> dict:
-    variation = trial_variation(seed, trial)
+    variation = trial_variation(seed, trial, task)
     distance = records.distance[row]
     reached = np.nonzero(distance <= task.success_distance)[0]
     record = {

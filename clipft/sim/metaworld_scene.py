@@ -57,6 +57,9 @@ class Observation:
     """The handle's goal position (the environment's ``_target_pos``)."""
     raw: np.ndarray
     """The full 39-vector, as MetaWorld's scripted policies expect it."""
+    control_position: np.ndarray | None = None
+    """The robot's coordinates along the controller's axes, where they are not ``robot_position``
+    (a wheeled base: distance driven along its heading, heading angle, 0)."""
 
     @staticmethod
     def from_env(env, raw: np.ndarray) -> Observation:
@@ -192,6 +195,11 @@ class MetaWorldScene:
                 env._set_pos_site(*site)
         raw, _reward, _terminated, _truncated, info = env.step(action)
         return Observation.from_env(env, raw), info
+
+    def controller_action(self, command: np.ndarray) -> np.ndarray:
+        """The controller's per-axis command -> MetaWorld's action: xyz clipped to [-1, 1], the
+        gripper held closed (+1: needed for drawer-open; the paper leaves the gripper unspecified)."""
+        return np.append(np.clip(command, -1.0, 1.0), 1.0)
 
     def open_renderer(self) -> None:
         """Create the offscreen renderer (raises RenderBackendError, with the fix, when GL is missing)."""

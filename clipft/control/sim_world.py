@@ -1,13 +1,17 @@
-"""K MetaWorld trials in lockstep behind the controller's world interface.
+"""K simulated trials in lockstep behind the controller's world interface.
 
-The world observes end-effector (hand) and handle positions, and the camera images when a
-scorer needs them (through ``MetaWorldScene.render``, the same function the collector used),
-and applies the controller's per-axis command as MetaWorld's xyz action with the gripper held
-closed (+1: needed for drawer-open; the paper leaves the gripper unspecified).
+The world observes robot (MetaWorld: end-effector) and object (handle) positions, and the
+camera images when a scorer needs them (through the scene's ``render``, the same function the
+collector used), and applies the controller's per-axis command through the scene's
+``controller_action`` (MetaWorld: xyz action with the gripper held closed, +1: needed for
+drawer-open; the paper leaves the gripper unspecified). The scenes are MetaWorld's or clipft's
+rearrangement twins (``clipft.sim.scenes.make_scene``).
 
 One control step is ``substeps`` MetaWorld steps with the command held: a MetaWorld step is
 12.5 ms of simulated time (frame_skip 5 x 2.5 ms), so ``substeps=8`` gives the paper's 0.1 s
 control step (section 4.2), and the controller's 10-step stuck window is then its "last 1.0 s".
+The rearrangement scenes have their own control step (0.2 s, 1.0 s); there ``substeps`` only
+splits the integration of a step.
 """
 
 from __future__ import annotations
@@ -16,14 +20,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clipft.sim.metaworld_scene import MetaWorldScene, Variation
+from clipft.sim.metaworld_scene import Variation
+from clipft.sim.scenes import make_scene
 from clipft.tasks import TaskSpec
 
 
 @dataclass
 class WorldObservation:
     robot: np.ndarray
-    """(K, 3) end-effector positions."""
+    """(K, 3) robot coordinates along the controller's axes (end-effector positions; a wheeled
+    base: distance driven along its heading, heading, 0)."""
     object: np.ndarray
     """(K, 3) handle positions."""
     target: np.ndarray
@@ -36,7 +42,7 @@ class WorldObservation:
     """(K,) MetaWorld's own info['success']."""
 
 
-class MetaWorldWorld:
+class SimWorld:
     """K scenes of one task; ``reset(variations)`` then ``observe()`` / ``act(commands)``."""
 
     def __init__(
@@ -57,9 +63,7 @@ class MetaWorldWorld:
         self.render = render
         self.substeps = substeps
         self.scenes = [
-            MetaWorldScene(
-                task, camera=camera, image_size=image_size, max_steps=(steps or task.episode_steps) * substeps
-            )
+            make_scene(task, camera=camera, image_size=image_size, max_steps=(steps or task.episode_steps) * substeps)
             for _ in range(trials)
         ]
         self._observations = [None] * trials
@@ -79,7 +83,12 @@ class MetaWorldWorld:
     def observe(self) -> WorldObservation:
         observations = self._observations
         return WorldObservation(
-            robot=np.stack([observation.robot_position for observation in observations]),
+            robot=np.stack(
+                [
+                    observation.robot_position if observation.control_position is None else observation.control_position
+                    for observation in observations
+                ]
+            ),
             object=np.stack([observation.object_position for observation in observations]),
             target=np.stack([observation.target_position for observation in observations]),
             images=self._render_all() if self.render else None,
@@ -105,8 +114,7 @@ class MetaWorldWorld:
     def act(self, commands: np.ndarray) -> None:
         self._images = None
         for number, (scene, command) in enumerate(zip(self.scenes, commands, strict=True)):
-            action = np.append(np.clip(command, -1.0, 1.0), 1.0)
-            self._observations[number], info = scene.step(action, self.substeps)
+            self._observations[number], info = scene.step(scene.controller_action(command), self.substeps)
             self._success[number] = bool(info.get("success", False))
 
     def close(self) -> None:

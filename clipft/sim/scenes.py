@@ -1,0 +1,19 @@
+"""One constructor for every simulated scene, MetaWorld's or clipft's own (by the task's ``simulator``)."""
+
+from __future__ import annotations
+
+from clipft.tasks import TaskSpec
+
+
+def make_scene(task: TaskSpec, camera: str = "corner4", image_size: int = 224, max_steps: int | None = None):
+    """A scene with the shared interface: reset(variation), step(action, substeps), render(),
+    success_distance(observation), controller_action(command), open_renderer(), close()."""
+    if task.simulator == "rearrange":
+        from clipft.sim.rearrange import RearrangeScene
+
+        return RearrangeScene(task, camera=camera, image_size=image_size, max_steps=max_steps)
+    if task.simulator != "metaworld":
+        raise ValueError(f"task {task.name!r}: unknown simulator {task.simulator!r} (metaworld, rearrange)")
+    from clipft.sim.metaworld_scene import MetaWorldScene
+
+    return MetaWorldScene(task, camera=camera, image_size=image_size, max_steps=max_steps)

@@ -1,0 +1,11 @@
+# Run: clipft collect datasets/rearrange-heldout.yaml
+# Held-out data of the rearrangement twins (another seed) for text accuracy (paper Table 8) in eval/rearrange-sim.yaml.
+task: chair-rearrangement,box-rearrangement
+samples: 400
+output: outputs/datasets/rearrange-heldout
+threshold: 0.001
+image_size: 224
+camera: corner4
+seed: 2000
+episode_steps: 100
+workers: 1

@@ -1,0 +1,17 @@
+# Run: clipft eval eval/rearrange-sim.yaml
+# Simulated twins of the paper's real-robot tasks (section 5, Tables 7-8): chair- and box-rearrangement,
+# the paper's protocol of 5 initial positions x 6 trials, 200 steps of 0.2 s (chair) and 50 of 1.0 s (box),
+# each task's own gains (c = 0.1, c = 0.02). Add a CLIP column trained on these tasks' datasets.
+tasks: chair-rearrangement,box-rearrangement
+trials: 30
+steps: 0
+seed: 0
+lockstep: 10
+camera: corner4
+image_size: 224
+output: outputs/eval/rearrange-sim
+scorers:
+- name: Goal
+  kind: goal
+- name: No signal
+  kind: none

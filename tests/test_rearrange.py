@@ -1,0 +1,179 @@
+"""The simulated twins of the paper's real-robot tasks: scene physics, success rules, the controller's
+axes for a wheeled base, the Goal oracle closing the loop, and collection into a LeRobot dataset."""
+
+import math
+
+import numpy as np
+import pytest
+
+from clipft.control.closed_loop import GoalScorer, NullScorer, run_trials
+from clipft.control.controller import ControllerConfig
+from clipft.sim.metaworld_scene import Variation
+from clipft.tasks import PAPER_TASKS, REARRANGE_TASKS, resolve_tasks
+
+pytestmark = pytest.mark.metaworld  # runs MuJoCo
+
+CHAIR = REARRANGE_TASKS["chair-rearrangement"]
+BOX = REARRANGE_TASKS["box-rearrangement"]
+
+
+def scene_of(task, **options):
+    from clipft.sim.scenes import make_scene
+
+    return make_scene(task, **options)
+
+
+def test_task_table_has_the_papers_texts_and_all_stays_the_six_metaworld_tasks():
+    assert (CHAIR.t1, CHAIR.t2) == ("place a green chair under the table", "place a green chair away from the table")
+    assert (BOX.t1, BOX.t2) == ("place a red box next to the yellow box", "place a red box away from the yellow box")
+    assert (CHAIR.episode_steps, BOX.episode_steps, BOX.success_distance) == (200, 50, 0.05)
+    assert (CHAIR.controller_overrides()["c"], BOX.controller_overrides()["c"]) == (0.1, 0.02)
+    assert [task.name for task in resolve_tasks("all")] == list(PAPER_TASKS)
+    assert [task.name for task in resolve_tasks("box-rearrangement,drawer-open")] == [
+        "box-rearrangement",
+        "drawer-open",
+    ]
+
+
+def test_box_moves_by_its_command_stops_at_the_yellow_box_and_succeeds_next_to_it():
+    from clipft.sim.rearrange import BOX_HALF
+
+    scene = scene_of(BOX, image_size=64)
+    try:
+        start = scene.reset(Variation(0, 0))
+        assert scene.success_distance(start) > 0.12  # initial positions are away from the goal
+        observation, _ = scene.step(scene.controller_action(np.array([0.01, -0.02, 0.5])))
+        np.testing.assert_allclose(observation.object_position - start.object_position, [0.01, -0.02, 0.0], atol=1e-12)
+        # the command is clamped to 0.05 m per step
+        assert np.allclose(scene.controller_action(np.array([0.3, -0.3])), [1.0, -1.0])
+        # drive straight at the yellow box from below: it stops touching the box, at the goal
+        state = scene._state
+        state.position = state.goal + np.array([0.0, -0.12, 0.0])
+        for _ in range(5):
+            observation, info = scene.step(np.array([0.0, 1.0, 0.0, 1.0]))
+        gap = state.obstacle[1] - observation.object_position[1]
+        assert gap == pytest.approx(2 * BOX_HALF)
+        assert scene.success_distance(observation) == pytest.approx(0.0, abs=1e-12) and info["success"]
+        image = scene.render()
+        assert image.shape == (64, 64, 3) and image.dtype == np.uint8 and image.std() > 5
+    finally:
+        scene.close()
+
+
+def test_base_is_a_unicycle_and_the_controller_axes_are_the_chairs_displacement_along_and_across_the_heading():
+    from clipft.sim.rearrange import CHAIR_AHEAD, TABLE_HALF
+
+    scene = scene_of(CHAIR, image_size=64)
+    try:
+        scene.reset(Variation(0, 3))
+        state = scene._state
+        state.position[:] = [2.0, 0.0, 0.0]
+        state.heading = math.pi / 2  # facing +y
+        scene._sync()
+        # 0.5 m/s for 0.2 s straight ahead: 0.1 m along the heading, nothing across
+        observation, _ = scene.step(np.array([1.0, 0.0, 0.0, 1.0]))
+        np.testing.assert_allclose(observation.object_position[:2], [2.0, 0.1], atol=1e-12)
+        np.testing.assert_allclose(observation.control_position, [0.1, 0.0, 0.0], atol=1e-12)
+        # turning in place (1 rad/s for 0.2 s) swings the chair, CHAIR_AHEAD in front of the axle, to the left
+        observation, _ = scene.step(np.array([0.0, 1.0, 0.0, 1.0]), substeps=4)
+        assert state.heading == pytest.approx(math.pi / 2 + 0.2)
+        expected = [2.0 - CHAIR_AHEAD * math.sin(0.2), 0.1 - CHAIR_AHEAD * (1 - math.cos(0.2))]
+        np.testing.assert_allclose(observation.object_position[:2], expected, atol=1e-12)
+        assert observation.control_position[1] == pytest.approx(CHAIR_AHEAD * math.sin(0.2))
+        assert observation.control_position[0] == pytest.approx(0.1 - CHAIR_AHEAD * (1 - math.cos(0.2)))
+        # success: the chair's position inside the table's edge (distance 0), outside by how far
+        inside = dataclass_replace(observation, object_position=np.array([TABLE_HALF[0] - 0.01, 0.0, 0.0]))
+        outside = dataclass_replace(
+            observation, object_position=np.array([TABLE_HALF[0] + 0.3, TABLE_HALF[1] + 0.4, 0])
+        )
+        assert scene.success_distance(inside) == 0.0
+        assert scene.success_distance(outside) == pytest.approx(0.5)
+    finally:
+        scene.close()
+
+
+def dataclass_replace(observation, **changes):
+    import dataclasses
+
+    return dataclasses.replace(observation, **changes)
+
+
+def test_goal_oracle_for_a_base_scores_the_whole_distance_on_every_axis():
+    from clipft.control.sim_world import WorldObservation
+
+    observation = WorldObservation(
+        robot=np.zeros((1, 3)),
+        object=np.array([[1.0, 1.0, 0.0]]),
+        target=np.zeros((1, 3)),
+        images=None,
+        success_distance=np.zeros(1),
+        metaworld_success=np.zeros(1, dtype=bool),
+    )
+    scorer = GoalScorer(scalar=True)
+    scorer.reset(observation)
+    closer = dataclass_replace(observation, object=np.array([[0.5, 1.0, 0.0]]))
+    np.testing.assert_allclose(scorer.signal(closer), [0.75])  # 2.0 - 1.25, one number for both inputs
+
+
+@pytest.mark.parametrize("task", [CHAIR, BOX], ids=lambda task: task.name)
+def test_goal_oracle_closes_the_loop_with_the_tasks_gains_and_no_signal_does_not(task):
+    from clipft.control.sim_world import SimWorld
+    from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.eval.evaluate import column_controller, trial_variation
+
+    config = column_controller(EvalConfig(tasks=task.name), ScorerConfig(name="Goal", kind="goal"), task)
+    assert (config.c, config.approach, config.stuck_escape) == (task.controller_overrides()["c"], False, False)
+    # a suite that sets a gain keeps it
+    assert column_controller(EvalConfig(controller=ControllerConfig(c=0.3)), ScorerConfig(), task).c == 0.3
+    variations = [trial_variation(0, trial, task) for trial in range(5)]
+    assert [variation.index for variation in variations] == [0, 1, 2, 3, 4]
+    assert trial_variation(0, 7, task).index == 2  # 5 initial positions, repeated
+    outcome = {}
+    for scorer in (GoalScorer(scalar=task.goal_signal == "scalar"), NullScorer()):
+        world = SimWorld(task, trials=5, render=False)
+        try:
+            rngs = [np.random.default_rng([0, trial]) for trial in range(5)]
+            records = run_trials(world, scorer, variations, task.episode_steps, task.success_distance, config, rngs)
+        finally:
+            world.close()
+        outcome[type(scorer).__name__] = records.success_any.mean()
+    assert outcome["GoalScorer"] == 1.0 and outcome["NullScorer"] <= 0.4
+
+
+def test_collect_writes_a_lerobot_dataset_of_both_directions(tmp_path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from clipft.collect.collector import collect
+    from clipft.collect.config import CollectConfig
+    from clipft.collect.dataset import DatasetMeta, load_samples
+
+    cfg = CollectConfig(task="box-rearrangement", samples=60, output=str(tmp_path / "data"), image_size=64)
+    [result] = collect(cfg)
+    assert result.complete and result.samples == 60
+    samples = load_samples(result.root, ["y", "y_previous", "success"])
+    y, before = samples["y"].ravel(), samples["y_previous"].ravel()
+    assert (y > before).sum() > 10 and (y < before).sum() > 10  # towards and away from the goal
+    assert samples["success"].any() and not samples["success"].all()
+    meta = DatasetMeta.read(result.root)
+    assert (meta.t1, meta.t2) == (BOX.t1, BOX.t2)
+    dataset = LeRobotDataset("clipft/sim-box-rearrangement", root=result.root)
+    assert dataset.num_frames == 60 and tuple(dataset[0]["observation.image"].shape) == (3, 64, 64)
+
+
+def test_a_camera_the_scene_lacks_is_an_error_naming_its_cameras():
+    with pytest.raises(ValueError, match="corner4, topview"):
+        scene_of(BOX, camera="gripperPOV")
+
+
+def test_the_ppo_baseline_is_refused_on_the_rearrangement_tasks(tmp_path):
+    from clipft.baseline.config import PPOConfig
+    from clipft.collect.config import ConfigError
+    from clipft.eval.config import EvalConfig, ScorerConfig
+
+    with pytest.raises(ConfigError, match="MetaWorld tasks only, not chair-rearrangement"):
+        PPOConfig(tasks="drawer-open,chair-rearrangement").validate()
+    policy = tmp_path / "policy.zip"
+    policy.write_bytes(b"")
+    suite = EvalConfig(tasks="box-rearrangement", scorers=[ScorerConfig(name="PPO", kind="ppo", policy=str(policy))])
+    with pytest.raises(ConfigError, match="MetaWorld tasks only, not box-rearrangement"):
+        suite.validate()
