@@ -3,7 +3,7 @@ SHELL := /bin/bash
 VENV ?= .venv
 PYTHON_VERSION ?= python3.11
 PY := $(VENV)/bin/python
-STAMP := $(VENV)/.clipft-installed-$(shell cat constraints.txt pyproject.toml | cksum | cut -d' ' -f1)
+STAMP := $(VENV)/.clipft-installed-$(shell cat constraints.txt pyproject.toml plugins/*/pyproject.toml | cksum | cut -d' ' -f1)
 EGL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
 export MUJOCO_GL ?= egl
 export HF_HUB_OFFLINE ?= 1
@@ -13,7 +13,7 @@ export TOKENIZERS_PARALLELISM ?= false
 
 install: $(STAMP)
 
-$(STAMP): constraints.txt pyproject.toml
+$(STAMP): constraints.txt pyproject.toml plugins/lerobot_robot_clipft/pyproject.toml
 	@missing=""; for p in $(EGL_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing EGL for headless MuJoCo rendering:$$missing"; \
@@ -25,6 +25,7 @@ $(STAMP): constraints.txt pyproject.toml
 	$(PY) -m pip install -q -c constraints.txt torch torchvision
 	$(PY) -m pip install -q -c constraints.txt -e '.[dev]'
 	$(PY) -m pip install -q --no-deps -c constraints.txt lerobot
+	$(PY) -m pip install -q --no-deps -e plugins/lerobot_robot_clipft
 	@rm -f $(VENV)/.clipft-installed-*
 	@touch $@
 

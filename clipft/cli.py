@@ -40,6 +40,13 @@ commands:
             e.g. clipft push outputs/datasets/window-open --repo-id ORG/clipft-window-open
   info      summarise a collected dataset (loaded with plain lerobot)
             e.g. clipft info outputs/datasets/window-open
+  run       one real-time trial of the controller on a LeRobot robot (a real arm or base, or a simulated twin)
+            e.g. clipft run --robot.type=clipft_sim_base --task=chair-rearrangement --realtime=false
+                 clipft run --robot.type=mycobot_280 --robot.port=/dev/ttyUSB0 --task=box-rearrangement --goal-file=goal.json
+  calibrate the camera's pose from reference markers (for object positions from fiducial markers)
+            e.g. clipft calibrate --image photo.png --intrinsics camera.json --references markers.yaml
+  goal      capture the object's goal position from its marker (place the object there first)
+            e.g. clipft goal --image at-goal.png --marker-id 0 --marker-height 0.05
   bench     measure speed: collect (samples/s beside render-only and physics-only rates),
             train (pairs/s beside the model-only forward+backward rate),
             eval (closed-loop control steps/s beside render+physics-only and encoder-only rates),
@@ -296,6 +303,52 @@ def _bench(argv: list[str]) -> int:
     return benchmarks[argv[0]](argv[1:])
 
 
+def _run(argv: list[str]) -> int:
+    from lerobot.utils.import_utils import register_third_party_plugins
+
+    register_third_party_plugins()  # robot types of installed LeRobot plugins
+    from clipft.robots.fiducial import FiducialError
+    from clipft.robots.run import RunConfig, run_robot
+    from clipft.robots.safety import LostFrame
+
+    cfg = _parse_config(RunConfig, argv)
+    try:
+        record = run_robot(cfg)
+    except (ImportError, OSError, FiducialError, LostFrame) as error:  # ConnectionError is an OSError
+        print(f"error: {error} (a connected robot was sent its zero command and disconnected)", file=sys.stderr)
+        return 2
+    outcome = "success" if record["success_any"] else "no success"
+    step = record["first_success_step"]
+    print(
+        f"{record['task']} on {record['robot']} with {record['scorer']}: {outcome}"
+        f"{f' at step {step}' if step is not None else ''}; distance {record['initial_distance']:.3f} -> "
+        f"{record['final_distance']:.3f} m in {record['steps']} steps; {cfg.output}/trial.json, distance.png"
+    )
+    return 0
+
+
+def _calibrate(argv: list[str]) -> int:
+    from clipft.robots.calibrate import calibrate_main
+    from clipft.robots.fiducial import FiducialError
+
+    try:
+        return calibrate_main(argv)
+    except FiducialError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+
+
+def _goal(argv: list[str]) -> int:
+    from clipft.robots.calibrate import goal_main
+    from clipft.robots.fiducial import FiducialError
+
+    try:
+        return goal_main(argv)
+    except FiducialError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+
+
 COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "demo": _demo,
     "collect": _collect,
@@ -307,6 +360,9 @@ COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "merge": _merge,
     "push": _push,
     "info": _info,
+    "run": _run,
+    "calibrate": _calibrate,
+    "goal": _goal,
     "bench": _bench,
 }
 

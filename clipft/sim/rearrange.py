@@ -122,6 +122,64 @@ _BOX_XML = """
 """
 
 
+REFERENCE_MARKERS = {1: (-0.2, 0.09), 2: (0.2, 0.09), 3: (0.27, 0.40), 4: (-0.27, 0.40)}
+"""ArUco ids and table positions (m) of the box scene's reference markers (``markers=True``)."""
+MARKER_TILE = 0.06
+"""Side (m) of a reference marker's tile; its black square is MARKER_BLACK of it."""
+MARKER_BLACK = 120 / 160
+"""Fraction of a tile that is the marker itself (``fiducial.marker_png``'s 120 px in 160)."""
+RED_MARKER, YELLOW_MARKER = 0, 5
+"""ArUco ids on the top faces of the red and yellow boxes (``markers=True``)."""
+
+
+def success_distance(task_name: str, obj: np.ndarray, target: np.ndarray) -> float:
+    """Box: distance (m) to the adjacent position. Chair: how far (m) outside the table's edge
+    the chair's position is (0 inside, so the tolerance is 0); the table's centre is ``target``."""
+    offset = np.asarray(obj, dtype=np.float64)[:2] - np.asarray(target, dtype=np.float64)[:2]
+    if task_name == "chair-rearrangement":
+        return float(np.linalg.norm(np.maximum(np.abs(offset) - np.array(TABLE_HALF), 0.0)))
+    return float(np.linalg.norm(offset))
+
+
+def _replace_once(xml: str, old: str, new: str) -> str:
+    if xml.count(old) != 1:
+        raise AssertionError(f"scene XML: expected one {old[:40]!r}")
+    return xml.replace(old, new)
+
+
+def _with_markers(xml: str) -> tuple[str, dict[str, bytes]]:
+    """The box scene with ArUco markers: reference tiles on the table, one on each box's top face;
+    the arm then grips the red box from behind so its marker stays visible."""
+    from clipft.robots.fiducial import marker_png
+
+    ids = [RED_MARKER, YELLOW_MARKER, *REFERENCE_MARKERS]
+    assets = {f"marker{i}.png": marker_png(i) for i in ids}
+    textures = "".join(
+        f'<texture name="marker{i}" type="2d" file="marker{i}.png"/><material name="marker{i}" texture="marker{i}"/>'
+        for i in ids
+    )
+    tiles = "".join(
+        f'<geom type="box" pos="{x} {y} 0.0005" size="{MARKER_TILE / 2} {MARKER_TILE / 2} 0.0005" material="marker{i}"/>'
+        for i, (x, y) in REFERENCE_MARKERS.items()
+    )
+    top = f'size="{BOX_HALF} {BOX_HALF} 0.0005" pos="0 0 {BOX_HALF + 0.0005}"'
+    xml = _replace_once(xml, "<worldbody>", f"<asset>{textures}</asset><worldbody>{tiles}")
+    xml = _replace_once(
+        xml,
+        '<geom type="box" size="0.025 0.025 0.025" rgba="0.95 0.85 0.1 1"/>',
+        f'<geom type="box" size="0.025 0.025 0.025" rgba="0.95 0.85 0.1 1"/><geom type="box" {top} material="marker{YELLOW_MARKER}"/>',
+    )
+    xml = _replace_once(
+        xml,
+        '<geom type="cylinder" pos="0 0 0.045" size="0.018 0.02" rgba="0.25 0.25 0.28 1"/>\n'
+        '      <geom type="capsule" fromto="0 0 0.065 0 0 0.17" size="0.012" rgba="0.92 0.92 0.94 1"/>',
+        f'<geom type="box" {top} material="marker{RED_MARKER}"/>'
+        '<geom type="box" pos="0 0.033 0.02" size="0.02 0.008 0.012" rgba="0.25 0.25 0.28 1"/>'
+        '<geom type="capsule" fromto="0 0.04 0.02 0 0.09 0.17" size="0.012" rgba="0.92 0.92 0.94 1"/>',
+    )
+    return xml, assets
+
+
 @dataclass
 class _State:
     position: np.ndarray
@@ -147,7 +205,15 @@ def _variation_rng(task_name: str, variation: Variation) -> np.random.Generator:
 class RearrangeScene:
     """One rearrangement scene with clipft's camera and fast offscreen renderer."""
 
-    def __init__(self, task: TaskSpec, camera: str = "corner4", image_size: int = 224, max_steps: int | None = None):
+    def __init__(
+        self,
+        task: TaskSpec,
+        camera: str = "corner4",
+        image_size: int = 224,
+        max_steps: int | None = None,
+        markers: bool = False,
+    ):
+        """``markers``: the box scene with ArUco markers (the fiducial position source's test bench)."""
         if task.name not in COMMAND_LIMITS:
             raise ValueError(f"{task.name!r} is not a rearrangement task; known: {', '.join(COMMAND_LIMITS)}")
         if camera not in CAMERAS:
@@ -159,7 +225,10 @@ class RearrangeScene:
         self.image_size = image_size
         self.max_steps = max_steps if max_steps is not None else task.episode_steps
         self.chair = task.name == "chair-rearrangement"
-        self.model = mujoco.MjModel.from_xml_string(_CHAIR_XML if self.chair else _BOX_XML)
+        if markers and self.chair:
+            raise ValueError("markers=True: only the box scene carries fiducial markers")
+        xml, assets = _with_markers(_BOX_XML) if markers else (_CHAIR_XML if self.chair else _BOX_XML, {})
+        self.model = mujoco.MjModel.from_xml_string(xml, assets=assets)
         self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, image_size)
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, image_size)
         self.data = mujoco.MjData(self.model)
@@ -281,13 +350,7 @@ class RearrangeScene:
         )
 
     def success_distance(self, observation: Observation) -> float:
-        """Box: distance (m) to the adjacent position. Chair: how far (m) outside the table's edge
-        the chair's position is (0 inside, so the tolerance is 0)."""
-        offset = observation.object_position - observation.target_position
-        if self.chair:
-            outside = np.maximum(np.abs(offset[:2]) - np.array(TABLE_HALF), 0.0)
-            return float(np.linalg.norm(outside))
-        return float(np.linalg.norm(offset[:2]))
+        return success_distance(self.task.name, observation.object_position, observation.target_position)
 
     def open_renderer(self) -> None:
         if self._renderer is not None:

@@ -1,0 +1,144 @@
+"""``clipft calibrate`` (the camera's pose from reference markers) and ``clipft goal`` (the object's
+goal position, captured by placing the object there), both from one image of the fixed camera.
+
+Inputs are files a lab has: a photo (PNG/JPEG) from the camera, its intrinsics (JSON with fx, fy,
+cx, cy and optional distortion, e.g. from OpenCV's calibrateCamera; or just --fovy), and the
+reference markers' table positions (YAML/JSON list of {id, x, y, size}). ``--sim`` renders the
+box-rearrangement twin with markers instead of reading a photo (a rehearsal of the procedure).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from clipft.robots.fiducial import (
+    CameraIntrinsics,
+    FiducialError,
+    MarkerPositionSource,
+    ReferenceMarker,
+    TableFrame,
+    calibrate,
+)
+
+
+def _image(path: str) -> np.ndarray:
+    from PIL import Image
+
+    if not Path(path).is_file():
+        raise FiducialError(f"--image {path} does not exist")
+    return np.asarray(Image.open(path).convert("RGB"))
+
+
+def _sim_view(image_size: int, variation: int = 0, at_goal: bool = False):
+    """The marked box twin's camera image, its intrinsics and its reference markers."""
+    from clipft.sim.metaworld_scene import Variation
+    from clipft.sim.rearrange import MARKER_BLACK, MARKER_TILE, REFERENCE_MARKERS, RearrangeScene
+    from clipft.tasks import REARRANGE_TASKS
+
+    scene = RearrangeScene(REARRANGE_TASKS["box-rearrangement"], image_size=image_size, markers=True)
+    try:
+        scene.reset(Variation(0, variation))
+        if at_goal:  # the object placed at its goal, as a person would before `clipft goal`
+            scene._state.position = scene._state.goal.copy()
+            scene._sync()
+        image = scene.render()
+        intrinsics = CameraIntrinsics.from_fovy(float(scene.model.cam(scene.camera).fovy[0]), image_size, image_size)
+        references = [ReferenceMarker(i, x, y, MARKER_TILE * MARKER_BLACK) for i, (x, y) in REFERENCE_MARKERS.items()]
+        return image, intrinsics, references, scene._state.goal.copy()
+    finally:
+        scene.close()
+
+
+def _references(path: str) -> list[ReferenceMarker]:
+    import yaml
+
+    if not Path(path).is_file():
+        raise FiducialError(f"--references {path} does not exist")
+    entries = yaml.safe_load(Path(path).read_text())
+    try:
+        return [ReferenceMarker(**entry) for entry in entries]
+    except TypeError as error:
+        raise FiducialError(
+            f"--references {path}: a list of {{id, x, y, size[, z]}} (metres) is expected ({error})"
+        ) from error
+
+
+def _intrinsics(args, image: np.ndarray) -> CameraIntrinsics:
+    if args.intrinsics:
+        if not Path(args.intrinsics).is_file():
+            raise FiducialError(f"--intrinsics {args.intrinsics} does not exist")
+        return CameraIntrinsics(**json.loads(Path(args.intrinsics).read_text()))
+    if args.fovy:
+        return CameraIntrinsics.from_fovy(args.fovy, image.shape[1], image.shape[0])
+    raise FiducialError("give the camera's --intrinsics JSON (fx, fy, cx, cy, distortion) or its vertical --fovy")
+
+
+def calibrate_main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="clipft calibrate", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--image", help="a photo from the fixed camera showing the reference markers")
+    parser.add_argument("--intrinsics", help="JSON with fx, fy, cx, cy[, distortion] (pixels)")
+    parser.add_argument("--fovy", type=float, help="vertical field of view (degrees), for a distortion-free camera")
+    parser.add_argument(
+        "--references", help="YAML/JSON list of {id, x, y, size[, z]}: the markers' table positions (m)"
+    )
+    parser.add_argument("--sim", action="store_true", help="calibrate on the box-rearrangement twin's camera instead")
+    parser.add_argument("--image-size", type=int, default=640, help="with --sim: rendered image size")
+    parser.add_argument("--output", default="outputs/calibration/table.json")
+    args = parser.parse_args(argv)
+    if args.sim:
+        image, intrinsics, references, _goal = _sim_view(args.image_size)
+    else:
+        if not args.image or not args.references:
+            raise FiducialError("give --image and --references (or --sim)")
+        image = _image(args.image)
+        intrinsics, references = _intrinsics(args, image), _references(args.references)
+    frame = calibrate(image, intrinsics, references)
+    path = frame.save(args.output)
+    centre = frame.camera_centre()
+    print(
+        f"camera at ({centre[0]:.3f}, {centre[1]:.3f}, {centre[2]:.3f}) m in the table frame, reprojection error "
+        f"{frame.reprojection_error_px:.2f} px; saved {path}"
+    )
+    return 0
+
+
+def goal_main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(
+        prog="clipft goal", description="Capture the goal: place the object at its goal, then read its marker."
+    )
+    parser.add_argument("--calibration", default="outputs/calibration/table.json")
+    parser.add_argument("--image", help="a photo with the object's marker at the goal")
+    parser.add_argument("--marker-id", type=int, default=0)
+    parser.add_argument("--marker-height", type=float, default=0.05, help="height (m) of the marker above the table")
+    parser.add_argument("--sim", action="store_true", help="use the box twin with the red box placed at its goal")
+    parser.add_argument("--image-size", type=int, default=640)
+    parser.add_argument("--output", default="outputs/calibration/goal.json")
+    args = parser.parse_args(argv)
+    frame = TableFrame.load(args.calibration)
+    truth = None
+    if args.sim:
+        image, _intr, _refs, truth = _sim_view(args.image_size, at_goal=True)
+    elif args.image:
+        image = _image(args.image)
+    else:
+        raise FiducialError("give --image (or --sim)")
+    position = MarkerPositionSource(frame, {args.marker_id: args.marker_height}).position(image, args.marker_id)
+    output = Path(args.output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    record = {
+        "position": [float(value) for value in position],
+        "marker_id": args.marker_id,
+        "calibration": args.calibration,
+    }
+    partial = output.with_name(output.name + ".partial")
+    partial.write_text(json.dumps(record, indent=2) + "\n")
+    partial.replace(output)
+    text = f"goal ({position[0]:.4f}, {position[1]:.4f}, {position[2]:.4f}) m saved to {output}"
+    if truth is not None:
+        text += f"; the twin's true goal is {1000 * np.linalg.norm(position[:2] - truth[:2]):.1f} mm away"
+    print(text)
+    return 0
