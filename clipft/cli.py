@@ -43,6 +43,8 @@ commands:
   run       one real-time trial of the controller on a LeRobot robot (a real arm or base, or a simulated twin)
             e.g. clipft run --robot.type=clipft_sim_base --task=chair-rearrangement --realtime=false
                  clipft run --robot.type=mycobot_280 --robot.port=/dev/ttyUSB0 --task=box-rearrangement --goal-file=goal.json
+  record    teleoperated episodes of a LeRobot robot into the dataset schema of collect
+            e.g. clipft record --robot.type=mycobot_280 --teleop.type=keyboard_ee --task=box-rearrangement --goal-file=goal.json
   calibrate the camera's pose from reference markers (for object positions from fiducial markers)
             e.g. clipft calibrate --image photo.png --intrinsics camera.json --references markers.yaml
   goal      capture the object's goal position from its marker (place the object there first)
@@ -327,6 +329,25 @@ def _run(argv: list[str]) -> int:
     return 0
 
 
+def _record(argv: list[str]) -> int:
+    from lerobot.utils.import_utils import register_third_party_plugins
+
+    register_third_party_plugins()
+    from clipft.robots.fiducial import FiducialError
+    from clipft.robots.record import RecordConfig, record
+    from clipft.robots.safety import LostFrame
+
+    cfg = _parse_config(RecordConfig, argv)
+    try:
+        result = record(cfg)
+    except (ImportError, OSError, FiducialError, LostFrame) as error:
+        print(f"error: {error} (finished episodes are kept; a connected robot was stopped)", file=sys.stderr)
+        return 2
+    state = "complete" if result["complete"] else "INTERRUPTED (continue with --resume)"
+    print(f"{cfg.task}: {result['samples']} samples in {result['episodes']} episodes at {result['root']} [{state}]")
+    return 0 if result["complete"] else 130
+
+
 def _calibrate(argv: list[str]) -> int:
     from clipft.robots.calibrate import calibrate_main
     from clipft.robots.fiducial import FiducialError
@@ -361,6 +382,7 @@ COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "push": _push,
     "info": _info,
     "run": _run,
+    "record": _record,
     "calibrate": _calibrate,
     "goal": _goal,
     "bench": _bench,

@@ -226,3 +226,33 @@ def test_calibrate_goal_and_run_with_marker_positions_on_the_marked_twin(tmp_pat
     assert main(["goal", "--calibration", str(tmp_path / "none.json"), "--sim"]) == 2
     assert "run `clipft calibrate` first" in capsys.readouterr().err
     assert main(["calibrate", "--image", str(tmp_path / "missing.png"), "--references", "x.yaml"]) == 2
+
+
+def test_record_teleoperated_episodes_into_the_collect_schema_that_plain_lerobot_reloads(tmp_path, capsys):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from clipft.cli import main
+    from clipft.collect.dataset import DatasetMeta, load_samples
+
+    output = tmp_path / "data"
+    argv = ["record", "--robot.type=clipft_sim_arm", f"--robot.calibration_dir={tmp_path}", "--robot.image_size=64"]
+    argv += ["--teleop.type=clipft_scripted", "--task=box-rearrangement", "--realtime=false", "--image-size=32"]
+    argv += ["--episode-steps=30", f"--output={output}"]
+    assert main([*argv, "--samples=40"]) == 0
+    root = output / "box-rearrangement"
+    assert main([*argv, "--samples=40"]) == 2  # an existing dataset needs --resume
+    assert "pass --resume" in capsys.readouterr().err
+    assert main([*argv, "--samples=70", "--resume"]) == 0  # the next episodes, after the stored ones
+    samples = load_samples(root, ["y", "y_previous", "rollout_episode"])
+    assert len(samples["y"]) == 70
+    assert (np.abs(samples["y"] - samples["y_previous"]) > 0.001).all()  # the thresholding rule
+    episodes = np.unique(samples["rollout_episode"])
+    assert len(episodes) >= 3 and list(episodes) == list(range(len(episodes)))
+    meta = DatasetMeta.read(root)
+    assert (meta.t1, meta.config["robot"], meta.config["teleop"]) == (
+        "place a red box next to the yellow box",
+        "clipft_sim_arm",
+        "clipft_scripted",
+    )
+    dataset = LeRobotDataset("clipft/sim-box-rearrangement", root=root)
+    assert dataset.num_frames == 70 and tuple(dataset[0]["observation.image"].shape) == (3, 32, 32)

@@ -2,18 +2,21 @@
 clamps, and object positions from fiducial markers.
 
 Importing this package registers clipft's robot types with LeRobot (``clipft_sim_arm``,
-``clipft_sim_base``, ``mycobot_280``); the ``lerobot_robot_clipft`` plugin distribution does it
+``clipft_sim_base``, ``mycobot_280``) and the ``clipft_scripted`` teleoperator; the ``lerobot_robot_clipft`` plugin distribution does it
 for LeRobot's own tools (``lerobot-record --robot.type=mycobot_280 ...``).
 """
 
 from clipft.robots.config_robots import ClipftSimArmConfig, ClipftSimBaseConfig, MyCobot280Config
 from clipft.robots.robots import ClipftSimArm, ClipftSimBase, MyCobot280
+from clipft.robots.teleop import ClipftScripted, ClipftScriptedConfig
 
 __all__ = [
     "ClipftSimArm",
     "ClipftSimArmConfig",
     "ClipftSimBase",
     "ClipftSimBaseConfig",
+    "ClipftScripted",
+    "ClipftScriptedConfig",
     "MyCobot280",
     "MyCobot280Config",
 ]

@@ -82,6 +82,14 @@ class _SimTwin(Robot):
         if not self.is_connected:
             raise DeviceNotConnectedError(f"{self} is not connected")
 
+    def reset_scene(self, variation: int) -> None:
+        """The twin's reset phase between recorded episodes: the scene starts from another variation
+        (a real robot's scene is reset by a person during ``clipft record``'s reset pause)."""
+        from clipft.sim.metaworld_scene import Variation
+
+        self._require_connection()
+        self._last = self._scene.reset(Variation.for_episode(self.config.seed, variation))
+
     @property
     def scene(self):
         """The twin's scene (ground truth for tests and the simulated Goal oracle)."""
