@@ -88,7 +88,12 @@ def calibrate_main(argv: list[str]) -> int:
     parser.add_argument("--sim", action="store_true", help="calibrate on the box-rearrangement twin's camera instead")
     parser.add_argument("--image-size", type=int, default=640, help="with --sim: rendered image size")
     parser.add_argument("--output", default="outputs/calibration/table.json")
+    parser.add_argument(
+        "--check", type=int, default=0, help="with --sim: measure marker positions on this many twin scenes afterwards"
+    )
     args = parser.parse_args(argv)
+    if args.check and not args.sim:
+        raise FiducialError("--check needs --sim (ground truth comes from the simulated twin)")
     if args.sim:
         image, intrinsics, references, _goal = _sim_view(args.image_size)
     else:
@@ -103,7 +108,42 @@ def calibrate_main(argv: list[str]) -> int:
         f"camera at ({centre[0]:.3f}, {centre[1]:.3f}, {centre[2]:.3f}) m in the table frame, reprojection error "
         f"{frame.reprojection_error_px:.2f} px; saved {path}"
     )
+    if args.check:
+        errors = check_positions(frame, args.check, args.image_size)
+        for name, values in errors.items():
+            print(
+                f"  {name}: {1000 * np.mean(values):.2f} mm mean, {1000 * np.max(values):.2f} mm max "
+                f"over {len(values)} marker positions in {args.check} scenes"
+            )
     return 0
+
+
+def check_positions(frame: TableFrame, scenes: int, image_size: int) -> dict[str, list[float]]:
+    """x/y errors of both boxes' marker positions against the twin's truth: the calibrated ray-plane
+    method and, for comparison, the table-plane homography (which ignores the 5 cm box height)."""
+    from clipft.robots.fiducial import detect_markers, homography_position, marker_position
+    from clipft.sim.metaworld_scene import Variation
+    from clipft.sim.rearrange import BOX_HALF, RED_MARKER, YELLOW_MARKER, RearrangeScene
+    from clipft.tasks import REARRANGE_TASKS
+
+    errors: dict[str, list[float]] = {"calibrated camera pose + plane at the marker's height": [], "homography": []}
+    scene = RearrangeScene(REARRANGE_TASKS["box-rearrangement"], image_size=image_size, markers=True)
+    try:
+        for index in range(scenes):
+            observation = scene.reset(Variation(1, index))
+            image = scene.render()
+            seen = detect_markers(image)
+            for marker_id, truth in ((RED_MARKER, observation.object_position), (YELLOW_MARKER, scene._state.obstacle)):
+                if marker_id in seen:
+                    position = marker_position(frame, seen[marker_id], 2 * BOX_HALF)
+                    flat = homography_position(frame, image, seen[marker_id])
+                    errors["calibrated camera pose + plane at the marker's height"].append(
+                        float(np.linalg.norm((position - truth)[:2]))
+                    )
+                    errors["homography"].append(float(np.linalg.norm((flat - truth)[:2])))
+    finally:
+        scene.close()
+    return errors
 
 
 def goal_main(argv: list[str]) -> int:
