@@ -204,6 +204,24 @@ def test_eval_has_a_ppo_column_on_the_same_trials(tmp_path, trained_policy):
 
 
 @pytest.mark.metaworld
+def test_stochastic_ppo_actions_are_sampled_per_trial_and_repeat(trained_policy):
+    from clipft.baseline.ppo import load_policy, policy_actions
+    from clipft.eval.evaluate import trial_rngs
+
+    policy = load_policy(trained_policy)
+    inputs = np.random.default_rng(0).uniform(-0.5, 0.5, size=(2, 13)).astype(np.float32)
+    mean = policy_actions(policy, inputs)
+    sampled = policy_actions(policy, inputs, trial_rngs(0, "window-close", "PPO", [0, 1]))
+    again = policy_actions(policy, inputs, trial_rngs(0, "window-close", "PPO", [0, 1]))
+    alone = policy_actions(policy, inputs[1:], trial_rngs(0, "window-close", "PPO", [1]))
+    assert sampled.shape == (2, 3) and np.abs(sampled).max() <= 1.0
+    assert not np.allclose(sampled, mean)  # the Gaussian is sampled
+    np.testing.assert_allclose(sampled, again)  # reproducible
+    np.testing.assert_allclose(sampled[1], alone[0])  # a trial's draws are its own, whatever its batch
+    assert np.abs(sampled - mean).max() < 6 * float(policy.policy.log_std.exp().max())
+
+
+@pytest.mark.metaworld
 def test_bad_ppo_columns_fail_before_any_trial(tmp_path, trained_policy):
     from clipft.eval.evaluate import evaluate
 

@@ -531,10 +531,32 @@ def check_policy(path: str | Path, task_names: list[str], substeps: int = 1) -> 
         )
 
 
+def policy_actions(policy, inputs: np.ndarray, rngs: list[np.random.Generator] | None = None) -> np.ndarray:
+    """(K, 3) actions for K input rows: the Gaussian's mean, or with ``rngs`` (one per row) a sample
+    mean + std * N(0, 1) from each row's own generator, clipped to the action space [-1, 1]."""
+    with torch.no_grad():
+        if rngs is None:
+            actions, _ = policy.predict(inputs, deterministic=True)
+            return np.asarray(actions, dtype=np.float64)
+        tensor, _ = policy.policy.obs_to_tensor(inputs)
+        gaussian = policy.policy.get_distribution(tensor).distribution
+        mean, std = gaussian.mean.cpu().numpy(), gaussian.stddev.cpu().numpy()
+    noise = np.stack([rng.standard_normal(mean.shape[1]) for rng in rngs])
+    return np.clip(mean + std * noise, -1.0, 1.0)
+
+
 def run_policy_trials(
-    policy, task: TaskSpec, variations: list[Variation], steps: int, stop=None, substeps: int | None = None
+    policy,
+    task: TaskSpec,
+    variations: list[Variation],
+    steps: int,
+    stop=None,
+    substeps: int | None = None,
+    rngs: list[np.random.Generator] | None = None,
 ):
-    """K trials of the policy (deterministic: the Gaussian's mean) in a SimWorld, no rendering.
+    """K trials of the policy in a SimWorld, no rendering: deterministic (the Gaussian's mean), or,
+    given ``rngs`` (one numpy Generator per trial), stochastic: mean + std * N(0, 1) drawn from the
+    trial's own generator and clipped to [-1, 1], as the policy acted in training.
 
     ``steps`` control steps of ``substeps`` MetaWorld steps each (None: the policy's training value).
 
@@ -561,8 +583,7 @@ def run_policy_trials(
             inputs = policy_inputs(
                 number, len(trained), observation.object, observation.robot, before.object, before.robot
             )
-            with torch.no_grad():
-                actions, _ = policy.predict(inputs, deterministic=True)
+            actions = policy_actions(policy, inputs, rngs)
             before = observation
             world.act(np.asarray(actions, dtype=np.float64))
             observation = world.observe()

@@ -184,7 +184,10 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
             if batch.scorer not in scorers:
                 scorers[batch.scorer] = load_policy(scorer_configs[batch.scorer].policy)
             variations = [trial_variation(cfg.seed, trial, task) for trial in batch.trials]
-            records = run_policy_trials(scorers[batch.scorer], task, variations, steps, stop, cfg.substeps)
+            rngs = None
+            if not scorer_configs[batch.scorer].deterministic:
+                rngs = trial_rngs(cfg.seed, batch.task, batch.scorer, batch.trials)
+            records = run_policy_trials(scorers[batch.scorer], task, variations, steps, stop, cfg.substeps, rngs)
         else:
             if key not in scorers:
                 scorers[key] = build_scorer(scorer_configs[batch.scorer], task, loaded)
