@@ -256,3 +256,18 @@ def test_record_teleoperated_episodes_into_the_collect_schema_that_plain_lerobot
     )
     dataset = LeRobotDataset("clipft/sim-box-rearrangement", root=root)
     assert dataset.num_frames == 70 and tuple(dataset[0]["observation.image"].shape) == (3, 32, 32)
+
+
+def test_record_and_run_accept_lerobots_teleoperators_and_cameras_as_flags():
+    from clipft.cli import _parse_config
+    from clipft.robots.record import RecordConfig
+
+    camera = "--robot.cameras={front: {type: opencv, index_or_path: 0, width: 640, height: 480, fps: 30}}"
+    config = _parse_config(RecordConfig, ["--robot.type=mycobot_280", camera, "--teleop.type=keyboard_ee"])
+    assert (config.robot.type, config.teleop.type, config.robot.cameras["front"].width) == (
+        "mycobot_280",
+        "keyboard_ee",
+        640,
+    )
+    rover = _parse_config(RecordConfig, ["--robot.type=clipft_sim_base", "--teleop.type=keyboard_rover"])
+    assert (rover.robot.type, rover.teleop.type) == ("clipft_sim_base", "keyboard_rover")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import lerobot.cameras.opencv  # noqa: F401  (registers the opencv camera type)
+import lerobot.cameras.realsense  # noqa: F401  (and realsense)
 from lerobot.cameras import CameraConfig
 from lerobot.robots import RobotConfig
 

@@ -22,6 +22,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import lerobot.teleoperators.gamepad  # noqa: F401  (registers LeRobot's gamepad teleoperator)
+import lerobot.teleoperators.keyboard  # noqa: F401  (keyboard, keyboard_ee, keyboard_rover)
 import numpy as np
 from lerobot.robots import RobotConfig
 from lerobot.teleoperators import TeleoperatorConfig
