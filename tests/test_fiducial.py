@@ -47,7 +47,7 @@ def test_calibration_and_positions_within_5_mm_where_a_homography_errs_by_centim
         observation = scene.reset(Variation(0, index))
         image = scene.render()
         found = source.positions(image)
-        truths = {RED_MARKER: observation.object_position, YELLOW_MARKER: scene._state.obstacle}
+        truths = {RED_MARKER: observation.object_position, YELLOW_MARKER: scene.obstacle}
         for marker_id, position in found.items():
             errors.append(np.linalg.norm((position - truths[marker_id])[:2]))
             corners = fiducial.detect_markers(image)[marker_id]

@@ -98,7 +98,7 @@ def test_goal_oracle_drives_each_twin_to_success_through_the_robot_interface(tmp
     robot = robot_class(config_class(calibration_dir=tmp_path, image_size=32, variation=2))
     config = dataclasses.replace(ControllerConfig(), **task.controller_overrides())
     with SafeSession(robot):
-        world = RobotWorld(robot, name, robot.scene._state.goal)
+        world = RobotWorld(robot, name, robot.scene.goal)
         records = run_trials(
             world, GoalScorer(scalar=task.goal_signal == "scalar"), [None], task.episode_steps,
             task.success_distance, config, [np.random.default_rng(0)],
@@ -121,9 +121,7 @@ def test_object_position_from_markers_in_the_robots_own_camera_image(tmp_path):
             robot.get_observation()["front"], fiducial.CameraIntrinsics.from_fovy(fovy, 640, 640), references
         )
         source = fiducial.MarkerPositionSource(frame, {RED_MARKER: 2 * BOX_HALF})
-        world = RobotWorld(
-            robot, "box-rearrangement", robot.scene._state.goal, PositionSource("marker", RED_MARKER, source)
-        )
+        world = RobotWorld(robot, "box-rearrangement", robot.scene.goal, PositionSource("marker", RED_MARKER, source))
         observation = world.reset()
         truth = robot.scene._state.position
         assert np.linalg.norm(observation.object[0, :2] - truth[:2]) < 0.005

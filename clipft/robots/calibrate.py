@@ -43,12 +43,11 @@ def _sim_view(image_size: int, variation: int = 0, at_goal: bool = False):
     try:
         scene.reset(Variation(0, variation))
         if at_goal:  # the object placed at its goal, as a person would before `clipft goal`
-            scene._state.position = scene._state.goal.copy()
-            scene._sync()
+            scene.place_object(scene.goal)
         image = scene.render()
         intrinsics = CameraIntrinsics.from_fovy(float(scene.model.cam(scene.camera).fovy[0]), image_size, image_size)
         references = [ReferenceMarker(i, x, y, MARKER_TILE * MARKER_BLACK) for i, (x, y) in REFERENCE_MARKERS.items()]
-        return image, intrinsics, references, scene._state.goal.copy()
+        return image, intrinsics, references, scene.goal
     finally:
         scene.close()
 
@@ -133,7 +132,7 @@ def check_positions(frame: TableFrame, scenes: int, image_size: int) -> dict[str
             observation = scene.reset(Variation(1, index))
             image = scene.render()
             seen = detect_markers(image)
-            for marker_id, truth in ((RED_MARKER, observation.object_position), (YELLOW_MARKER, scene._state.obstacle)):
+            for marker_id, truth in ((RED_MARKER, observation.object_position), (YELLOW_MARKER, scene.obstacle)):
                 if marker_id in seen:
                     position = marker_position(frame, seen[marker_id], 2 * BOX_HALF)
                     flat = homography_position(frame, image, seen[marker_id])

@@ -159,7 +159,7 @@ class ClipftSimBase(_SimTwin):
     def get_observation(self) -> dict:
         self._require_connection()
         x, y, _ = self._last.robot_position
-        theta = float(self._scene._state.heading)
+        theta = self._scene.heading
         return {"x": float(x), "y": float(y), "theta": theta, CAMERA_KEY: self._image()}
 
     def send_action(self, action: dict) -> dict:

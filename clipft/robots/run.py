@@ -93,7 +93,7 @@ def resolve_goal(cfg: RunConfig, robot) -> np.ndarray:
     scene = getattr(robot, "scene", None)
     if scene is None:
         raise ConfigError("a real robot needs its goal: --goal x,y,z or --goal-file (see `clipft goal`)")
-    return np.asarray(scene._state.goal, dtype=np.float64)
+    return scene.goal
 
 
 def run_robot(cfg: RunConfig) -> dict:

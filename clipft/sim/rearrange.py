@@ -272,6 +272,27 @@ class RearrangeScene:
         self._sync()
         return self._observation()
 
+    @property
+    def goal(self) -> np.ndarray:
+        """The object's goal position (m)."""
+        return self._state.goal.copy()
+
+    @property
+    def heading(self) -> float:
+        """The base's heading (rad; 0 for the box)."""
+        return float(self._state.heading)
+
+    @property
+    def obstacle(self) -> np.ndarray:
+        """The yellow box's centre (box scene) or the table's centre (chair scene), m."""
+        return self._state.obstacle.copy()
+
+    def place_object(self, position: np.ndarray) -> Observation:
+        """Put the object (and so the robot) at ``position`` (x, y; z kept), e.g. at its goal."""
+        self._state.position[:2] = np.asarray(position, dtype=np.float64)[:2]
+        self._sync()
+        return self._observation()
+
     def controller_action(self, command: np.ndarray) -> np.ndarray:
         """The controller's per-axis command in the robot's units -> a normalised, clamped action."""
         command = np.asarray(command, dtype=np.float64)[: len(self.limits)]
