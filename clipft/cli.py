@@ -22,6 +22,8 @@ commands:
   collect   roll out MetaWorld tasks into thresholded (image, -distance) LeRobot datasets
             e.g. clipft collect --task window-open --samples 4000
                  clipft collect datasets/metaworld-6task.yaml --workers 2
+                 clipft collect --robot.type=clipft_sim_base --teleop.type=keyboard_rover --task=chair-rearrangement
+                 (with --robot/--teleop flags collect is clipft record)
   train     contrastive fine-tune of an open_clip model on feature-difference/text pairs
             e.g. clipft train recipes/tiny-multitask.yaml
                  clipft train outputs/runs/tiny/config.yaml --resume
@@ -104,6 +106,8 @@ def _parse_config(config_class, argv: list[str]):
 
 
 def _collect(argv: list[str]) -> int:
+    if any(arg.startswith(("--robot.", "--robot=", "--teleop.", "--teleop=")) for arg in argv):
+        return _record(argv)  # a LeRobot robot and teleoperator instead of the simulator: clipft record
     from clipft.collect.config import CollectConfig
 
     cfg = _parse_config(CollectConfig, argv)

@@ -254,6 +254,10 @@ def test_record_teleoperated_episodes_into_the_collect_schema_that_plain_lerobot
     )
     dataset = LeRobotDataset("clipft/sim-box-rearrangement", root=root)
     assert dataset.num_frames == 70 and tuple(dataset[0]["observation.image"].shape) == (3, 32, 32)
+    # `clipft collect` with robot/teleop flags is the same command
+    argv[0] = "collect"
+    assert main([*argv, "--samples=80", "--resume"]) == 0
+    assert len(load_samples(root, ["y"])["y"]) == 80
 
 
 def test_record_and_run_accept_lerobots_teleoperators_and_cameras_as_flags():
