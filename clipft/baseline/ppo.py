@@ -265,6 +265,7 @@ def build_model(cfg: PPOConfig, env, tasks: list[TaskSpec]) -> PaperPPO:
         device="cpu",
         verbose=0,
     )
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no SB3-<date> folder in /tmp per model
     model.clipft_meta = {
         "tasks": [task.name for task in tasks],
         "inputs": "[i/N, x_o[t], x_R[t], x_o[t-1], x_R[t-1]]",
