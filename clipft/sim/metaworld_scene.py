@@ -114,6 +114,19 @@ def load_simulator():
     return mujoco
 
 
+def fast_renderer(model, image_size: int):
+    """MuJoCo's offscreen renderer with clipft's fast settings (no shadows or reflections);
+    raises RenderBackendError, with the fix, when no GL backend works."""
+    mujoco = load_simulator()
+    try:
+        renderer = mujoco.Renderer(model, image_size, image_size)
+    except Exception as error:  # mujoco raises FatalError or RuntimeError depending on the backend
+        raise RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})") from error
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+    return renderer
+
+
 @lru_cache(maxsize=4)
 def _benchmark(env_id: str, seed: int):
     load_simulator()
@@ -203,15 +216,8 @@ class MetaWorldScene:
 
     def open_renderer(self) -> None:
         """Create the offscreen renderer (raises RenderBackendError, with the fix, when GL is missing)."""
-        if self._renderer is not None:
-            return
-        mujoco = self._mujoco
-        try:
-            self._renderer = mujoco.Renderer(self.env.model, self.image_size, self.image_size)
-        except Exception as error:  # mujoco raises FatalError or RuntimeError depending on the backend
-            raise RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})") from error
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        if self._renderer is None:
+            self._renderer = fast_renderer(self.env.model, self.image_size)
 
     def render(self) -> np.ndarray:
         """The camera image as uint8 (H, W, 3): what the collector stores and the controller sees."""

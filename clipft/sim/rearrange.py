@@ -29,12 +29,11 @@ are divided by that limit and clipped (``controller_action``): the limit is the 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
-from clipft.sim.metaworld_scene import GL_HELP, Observation, RenderBackendError, Variation, load_simulator
+from clipft.sim.metaworld_scene import Observation, Variation, fast_renderer, load_simulator
 from clipft.tasks import TaskSpec
 
 CAMERAS = ("corner4", "topview")
@@ -374,15 +373,8 @@ class RearrangeScene:
         return success_distance(self.task.name, observation.object_position, observation.target_position)
 
     def open_renderer(self) -> None:
-        if self._renderer is not None:
-            return
-        mujoco = self._mujoco
-        try:
-            self._renderer = mujoco.Renderer(self.model, self.image_size, self.image_size)
-        except Exception as error:
-            raise RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})") from error
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        if self._renderer is None:
+            self._renderer = fast_renderer(self.model, self.image_size)
 
     def render(self) -> np.ndarray:
         self.open_renderer()
