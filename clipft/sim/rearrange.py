@@ -131,6 +131,12 @@ RED_MARKER, YELLOW_MARKER = 0, 5
 """ArUco ids on the top faces of the red and yellow boxes (``markers=True``)."""
 
 
+def along_and_across(moved: np.ndarray, heading: float) -> np.ndarray:
+    """A planar displacement in the frame of a base heading ``heading``: (along it, across it to the left)."""
+    cos, sin = math.cos(heading), math.sin(heading)
+    return np.array([moved[0] * cos + moved[1] * sin, -moved[0] * sin + moved[1] * cos])
+
+
 def success_distance(task_name: str, obj: np.ndarray, target: np.ndarray) -> float:
     """Box: distance (m) to the adjacent position. Chair: how far (m) outside the table's edge
     the chair's position is (0 inside, so the tolerance is 0); the table's centre is ``target``."""
@@ -326,9 +332,9 @@ class RearrangeScene:
                     axle[0] += linear * dt * math.cos(state.heading)
                     axle[1] += linear * dt * math.sin(state.heading)
             state.position[:2] = axle + CHAIR_AHEAD * np.array([math.cos(state.heading), math.sin(state.heading)])
-            moved = state.position[:2] - chair_before[:2]
-            state.along += moved[0] * math.cos(heading_before) + moved[1] * math.sin(heading_before)
-            state.across += -moved[0] * math.sin(heading_before) + moved[1] * math.cos(heading_before)
+            along, across = along_and_across(state.position[:2] - chair_before[:2], heading_before)
+            state.along += along
+            state.across += across
         else:
             for axis in (0, 1):  # stop at contact with the yellow box, axis by axis
                 moved = state.position.copy()
