@@ -165,6 +165,16 @@ class EpisodeWriter:
             raise RuntimeError("saving an episode failed") from self.error
         self._queue.put(frames)
 
+    def finish(self) -> None:
+        """``close``, then, whatever happened, stop the dataset's image writer and finalize it
+        (the dataset stays valid with every saved episode)."""
+        try:
+            self.close()
+        finally:
+            self.dataset.image_writer.stop()
+            self.dataset.image_writer = None
+            self.dataset.finalize()
+
     def close(self) -> None:
         """Save every submitted rollout, stop the thread, and re-raise a saving error."""
         self._queue.put(self._DONE)
@@ -218,11 +228,8 @@ def fill_dataset(
                     planned += len(frames)
         finally:
             try:
-                writer.close()
+                writer.finish()
             finally:
-                dataset.image_writer.stop()
-                dataset.image_writer = None
-                dataset.finalize()
                 scene.close()
                 if created and stored_rollouts(root)[0] == 0:
                     shutil.rmtree(root)  # stopped before the first rollout ended: nothing to keep

@@ -33,6 +33,7 @@ from clipft.collect.config import ConfigError
 from clipft.robots.config_robots import ClipftSimArmConfig
 from clipft.robots.safety import SafeSession
 from clipft.robots.teleop import ClipftScriptedConfig
+from clipft.robots.world import ControlPeriod
 from clipft.sim.rearrange import COMMAND_LIMITS, CONTROL_STEP_S, success_distance
 from clipft.tasks import resolve_tasks
 
@@ -107,8 +108,7 @@ def record(cfg: RecordConfig) -> dict:
     from clipft.collect.collector import EpisodeWriter, quiet_libraries, stored_rollouts
     from clipft.collect.dataset import DatasetMeta, create_dataset, open_dataset, write_card
     from clipft.interrupt import StopRequest
-    from clipft.robots.fiducial import MarkerPositionSource, TableFrame
-    from clipft.robots.run import resolve_goal
+    from clipft.robots.run import marker_source, resolve_goal
 
     cfg.validate()
     register_third_party_plugins()
@@ -118,16 +118,14 @@ def record(cfg: RecordConfig) -> dict:
     if root.exists() and not cfg.resume:
         raise ConfigError(f"{root} already holds a dataset; pass --resume to extend it, or choose another --output")
     stored, used = stored_rollouts(root)
-    markers = None
-    if cfg.position == "marker":
-        markers = MarkerPositionSource(TableFrame.load(cfg.calibration), {cfg.marker_id: cfg.marker_height})
+    markers = marker_source(cfg)
     robot = make_robot_from_config(cfg.robot)
     teleop = make_teleoperator_from_config(cfg.teleop)
     period = CONTROL_STEP_S[task.name] if cfg.realtime else 0.0
     episode = max(used) + 1 if used else 0
     with StopRequest() as stop, SafeSession(robot):
         teleop.connect()
-        goal = resolve_goal(_as_run(cfg), robot)
+        goal = resolve_goal(cfg, robot)
         created = not root.exists()
         dataset = create_dataset(root, task, cfg.image_size) if created else open_dataset(root, task)
         meta = DatasetMeta.read(root) if not created else DatasetMeta.for_task(task, cfg)
@@ -154,11 +152,8 @@ def record(cfg: RecordConfig) -> dict:
                 episode += 1
         finally:
             try:
-                writer.close()
+                writer.finish()
             finally:
-                dataset.image_writer.stop()
-                dataset.image_writer = None
-                dataset.finalize()
                 teleop.disconnect()
     stored, used = stored_rollouts(root)
     if stored == 0 and created:
@@ -170,17 +165,11 @@ def record(cfg: RecordConfig) -> dict:
     return {"samples": stored, "episodes": len(used), "root": root, "complete": stored >= cfg.samples}
 
 
-def _as_run(cfg: RecordConfig):
-    from clipft.robots.run import RunConfig
-
-    return RunConfig(robot=cfg.robot, task=cfg.task, goal=cfg.goal, goal_file=cfg.goal_file)
-
-
 def _record_episode(robot, teleop, task, cfg, goal, markers, episode, period, stop) -> list[dict]:
     from clipft.collect.dataset import IMAGE_KEY
 
     frames = []
-    deadline = time.monotonic() + period
+    pacing = ControlPeriod(period)
     observation = robot.get_observation()
 
     def object_of(raw):
@@ -196,11 +185,7 @@ def _record_episode(robot, teleop, task, cfg, goal, markers, episode, period, st
             break
         teleop.send_feedback({"object": obj, "goal": goal, "heading": float(observation.get("theta", 0.0))})
         sent = robot.send_action(teleop.get_action())
-        if period > 0:
-            wait = deadline - time.monotonic()
-            if wait > 0:
-                time.sleep(wait)
-            deadline = max(deadline, time.monotonic()) + period
+        pacing.wait()
         observation = robot.get_observation()
         obj = object_of(observation)
         y = float(np.float32(-np.linalg.norm(goal - obj)))

@@ -81,8 +81,9 @@ class RunConfig:
         self.controller.validate()
 
 
-def resolve_goal(cfg: RunConfig, robot) -> np.ndarray:
-    """The goal: given, from a goal file, or (simulated twins) the scene's own."""
+def resolve_goal(cfg, robot) -> np.ndarray:
+    """The goal of a RunConfig or RecordConfig (``goal``, ``goal_file``): given, from a goal file,
+    or (simulated twins) the scene's own."""
     if cfg.goal:
         return np.asarray(cfg.goal, dtype=np.float64)
     if cfg.goal_file:
@@ -96,6 +97,16 @@ def resolve_goal(cfg: RunConfig, robot) -> np.ndarray:
     return scene.goal
 
 
+def marker_source(cfg):
+    """For ``position: marker`` in a RunConfig or RecordConfig, the object's marker positions from the
+    table calibration; None when the robot's own position is the object's."""
+    if cfg.position != "marker":
+        return None
+    from clipft.robots.fiducial import MarkerPositionSource, TableFrame
+
+    return MarkerPositionSource(TableFrame.load(cfg.calibration), {cfg.marker_id: cfg.marker_height})
+
+
 def run_robot(cfg: RunConfig) -> dict:
     """Connect, run one trial, stop and disconnect (whatever happens); returns the trial record."""
     from lerobot.robots.utils import make_robot_from_config
@@ -103,7 +114,6 @@ def run_robot(cfg: RunConfig) -> dict:
 
     from clipft.control.closed_loop import run_trials
     from clipft.eval.evaluate import build_scorer, column_controller
-    from clipft.robots.fiducial import MarkerPositionSource, TableFrame
     from clipft.robots.safety import SafeSession
     from clipft.robots.world import PositionSource, RobotWorld
 
@@ -118,10 +128,8 @@ def run_robot(cfg: RunConfig) -> dict:
 
         loaded[cfg.scorer.name] = load_model(cfg.scorer.model)
     scorer = build_scorer(cfg.scorer, task, loaded)
-    position = PositionSource()
-    if cfg.position == "marker":
-        source = MarkerPositionSource(TableFrame.load(cfg.calibration), {cfg.marker_id: cfg.marker_height})
-        position = PositionSource("marker", cfg.marker_id, source)
+    markers = marker_source(cfg)
+    position = PositionSource() if markers is None else PositionSource("marker", cfg.marker_id, markers)
     robot = make_robot_from_config(cfg.robot)
     output = Path(cfg.output)
     output.mkdir(parents=True, exist_ok=True)

@@ -13,7 +13,6 @@ For a base the controller's axes are the object's displacement along and across 
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -22,7 +21,28 @@ import numpy as np
 from clipft.control.sim_world import WorldObservation
 from clipft.robots.robots import CAMERA_KEY
 from clipft.robots.safety import LostFrame
-from clipft.sim.rearrange import success_distance
+from clipft.sim.rearrange import along_and_across, success_distance
+
+
+class ControlPeriod:
+    """Holds a fixed control period in real time: ``wait()`` sleeps out what is left of the current
+    period (nothing after an overrun, whose lost time is not made up) and starts the next one."""
+
+    def __init__(self, period_s: float, clock=time.monotonic, sleep=time.sleep):
+        self.period_s = period_s
+        self._clock, self._sleep = clock, sleep
+        self.start()
+
+    def start(self) -> None:
+        self._deadline = self._clock() + self.period_s
+
+    def wait(self) -> None:
+        if self.period_s <= 0:
+            return
+        remaining = self._deadline - self._clock()
+        if remaining > 0:
+            self._sleep(remaining)
+        self._deadline = max(self._deadline, self._clock()) + self.period_s
 
 
 @dataclass
@@ -55,11 +75,9 @@ class RobotWorld:
         self.task_name = task_name
         self.target = np.asarray(target, dtype=np.float64).reshape(3)
         self.position = position or PositionSource()
-        self.period_s = period_s
+        self.period = ControlPeriod(period_s, clock, sleep)
         self.camera_key = camera_key
         self.base = "linear.vel" in robot.action_features
-        self._clock, self._sleep = clock, sleep
-        self._deadline = None
         self._control = np.zeros(3)
         self._before = None
         self.image = None
@@ -71,7 +89,7 @@ class RobotWorld:
     def reset(self, variations=None) -> WorldObservation:
         self._control = np.zeros(3)
         self._before = None
-        self._deadline = self._clock() + self.period_s
+        self.period.start()
         return self.observe()
 
     def observe(self) -> WorldObservation:
@@ -90,12 +108,7 @@ class RobotWorld:
             heading = float(raw["theta"])
             if self._before is not None:
                 previous, previous_heading = self._before
-                moved = obj[:2] - previous[:2]
-                self._control += [
-                    moved[0] * math.cos(previous_heading) + moved[1] * math.sin(previous_heading),
-                    -moved[0] * math.sin(previous_heading) + moved[1] * math.cos(previous_heading),
-                    0.0,
-                ]
+                self._control[:2] += along_and_across(obj[:2] - previous[:2], previous_heading)
             self._before = (obj.copy(), heading)
             control = self._control.copy()
         distance = success_distance(self.task_name, obj, self.target)
@@ -118,11 +131,7 @@ class RobotWorld:
         else:
             action = {"delta_x": float(command[0]), "delta_y": float(command[1])}
         self.robot.send_action(action)
-        if self.period_s > 0:  # hold the task's control period (real time)
-            wait = self._deadline - self._clock()
-            if wait > 0:
-                self._sleep(wait)
-            self._deadline = max(self._deadline, self._clock()) + self.period_s
+        self.period.wait()  # hold the task's control period (real time)
 
     def close(self) -> None:
         pass
