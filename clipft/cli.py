@@ -354,24 +354,14 @@ def _record(argv: list[str]) -> int:
 
 def _calibrate(argv: list[str]) -> int:
     from clipft.robots.calibrate import calibrate_main
-    from clipft.robots.fiducial import FiducialError
 
-    try:
-        return calibrate_main(argv)
-    except FiducialError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+    return calibrate_main(argv)
 
 
 def _goal(argv: list[str]) -> int:
     from clipft.robots.calibrate import goal_main
-    from clipft.robots.fiducial import FiducialError
 
-    try:
-        return goal_main(argv)
-    except FiducialError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+    return goal_main(argv)
 
 
 COMMANDS: dict[str, Callable[[list[str]], int]] = {
@@ -425,6 +415,7 @@ def _user_errors() -> tuple[type[BaseException], ...]:
         ("clipft.collect.dataset", "MergeError"),
         ("clipft.sim.metaworld_scene", "RenderBackendError"),
         ("clipft.models", "ModelError"),
+        ("clipft.robots.fiducial", "FiducialError"),
     ):
         if module in sys.modules:
             errors.append(getattr(sys.modules[module], name))
