@@ -10,8 +10,8 @@ rearrangement twins (``clipft.sim.scenes.make_scene``).
 One control step is ``substeps`` MetaWorld steps with the command held: a MetaWorld step is
 12.5 ms of simulated time (frame_skip 5 x 2.5 ms), so ``substeps=8`` gives the paper's 0.1 s
 control step (section 4.2), and the controller's 10-step stuck window is then its "last 1.0 s".
-The rearrangement scenes have their own control step (0.2 s, 1.0 s); there ``substeps`` only
-splits the integration of a step.
+The rearrangement scenes have their own control step (0.2 s, 1.0 s), integrated exactly;
+there ``substeps`` changes nothing.
 """
 
 from __future__ import annotations

@@ -2,11 +2,19 @@
 clamps, and object positions from fiducial markers.
 
 Importing this package registers clipft's robot types with LeRobot (``clipft_sim_arm``,
-``clipft_sim_base``, ``mycobot_280``) and the ``clipft_scripted`` teleoperator; the ``lerobot_robot_clipft`` plugin distribution does it
+``clipft_sim_base``, ``mycobot_280``, and the adapters of LeRobot's own robots ``clipft_ee_arm`` and
+``clipft_diff_drive``) and the ``clipft_scripted`` teleoperator; the ``lerobot_robot_clipft`` plugin distribution does it
 for LeRobot's own tools (``lerobot-record --robot.type=mycobot_280 ...``).
 """
 
-from clipft.robots.config_robots import ClipftSimArmConfig, ClipftSimBaseConfig, MyCobot280Config
+from clipft.robots.adapters import DiffDriveBase, EndEffectorArm
+from clipft.robots.config_robots import (
+    ClipftSimArmConfig,
+    ClipftSimBaseConfig,
+    DiffDriveBaseConfig,
+    EndEffectorArmConfig,
+    MyCobot280Config,
+)
 from clipft.robots.robots import ClipftSimArm, ClipftSimBase, MyCobot280
 from clipft.robots.teleop import ClipftScripted, ClipftScriptedConfig
 
@@ -17,6 +25,10 @@ __all__ = [
     "ClipftSimBaseConfig",
     "ClipftScripted",
     "ClipftScriptedConfig",
+    "DiffDriveBase",
+    "DiffDriveBaseConfig",
+    "EndEffectorArm",
+    "EndEffectorArmConfig",
     "MyCobot280",
     "MyCobot280Config",
 ]

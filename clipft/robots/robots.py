@@ -167,7 +167,7 @@ class ClipftSimBase(_SimTwin):
         linear, angular = clamp_velocity(
             action["linear.vel"], action["angular.vel"], self.config.max_linear, self.config.max_angular
         )
-        self._last, _ = self._scene.step(self._scene.controller_action(np.array([linear, angular])), substeps=4)
+        self._last, _ = self._scene.step(self._scene.controller_action(np.array([linear, angular])))
         return {"linear.vel": linear, "angular.vel": angular}
 
 

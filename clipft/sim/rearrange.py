@@ -131,6 +131,23 @@ RED_MARKER, YELLOW_MARKER = 0, 5
 """ArUco ids on the top faces of the red and yellow boxes (``markers=True``)."""
 
 
+def integrate_unicycle(pose: np.ndarray, linear: float, angular: float, seconds: float) -> np.ndarray:
+    """Axle pose (x, y, heading) after holding (linear m/s, angular rad/s) for ``seconds`` (exact arcs,
+    a straight line when angular = 0): the base twin's motion and a real base's dead reckoning."""
+    x, y, heading = pose
+    turn = angular * seconds
+    if abs(turn) < 1e-12:
+        return np.array([x + linear * seconds * math.cos(heading), y + linear * seconds * math.sin(heading), heading])
+    radius = linear / angular
+    return np.array(
+        [
+            x + radius * (math.sin(heading + turn) - math.sin(heading)),
+            y - radius * (math.cos(heading + turn) - math.cos(heading)),
+            heading + turn,
+        ]
+    )
+
+
 def along_and_across(moved: np.ndarray, heading: float) -> np.ndarray:
     """A planar displacement in the frame of a base heading ``heading``: (along it, across it to the left)."""
     cos, sin = math.cos(heading), math.sin(heading)
@@ -306,8 +323,8 @@ class RearrangeScene:
     def step(self, action: np.ndarray, substeps: int = 1) -> tuple[Observation, dict]:
         """Apply one normalised action (first two entries used) for one control step.
 
-        ``substeps`` integration steps split the control step (accuracy of the base's arc; the
-        box moves in a straight line either way).
+        ``substeps`` is MetaWorld's scene interface; here it changes nothing: the base's arc is
+        integrated exactly and the box moves in a straight line.
         """
         if self._state is None:
             raise RuntimeError("reset the scene before stepping it")
@@ -319,18 +336,7 @@ class RearrangeScene:
             linear, angular = action
             heading_before, chair_before = state.heading, state.position.copy()
             axle = state.position[:2] - CHAIR_AHEAD * np.array([math.cos(state.heading), math.sin(state.heading)])
-            dt = self.dt / max(1, substeps)
-            for _ in range(max(1, substeps)):
-                # exact unicycle arc of the axle over dt (straight line when angular = 0)
-                if abs(angular) > 1e-9:
-                    new_heading = state.heading + angular * dt
-                    radius = linear / angular
-                    axle[0] += radius * (math.sin(new_heading) - math.sin(state.heading))
-                    axle[1] -= radius * (math.cos(new_heading) - math.cos(state.heading))
-                    state.heading = new_heading
-                else:
-                    axle[0] += linear * dt * math.cos(state.heading)
-                    axle[1] += linear * dt * math.sin(state.heading)
+            *axle, state.heading = integrate_unicycle(np.array([*axle, state.heading]), linear, angular, self.dt)
             state.position[:2] = axle + CHAIR_AHEAD * np.array([math.cos(state.heading), math.sin(state.heading)])
             along, across = along_and_across(state.position[:2] - chair_before[:2], heading_before)
             state.along += along

@@ -9,6 +9,10 @@ from clipft.robots import (  # noqa: F401  (registration happens on import)
     ClipftSimArmConfig,
     ClipftSimBase,
     ClipftSimBaseConfig,
+    DiffDriveBase,
+    DiffDriveBaseConfig,
+    EndEffectorArm,
+    EndEffectorArmConfig,
     MyCobot280,
     MyCobot280Config,
 )
