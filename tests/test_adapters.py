@@ -338,3 +338,26 @@ def test_record_and_run_flags_reach_the_wrapped_robots():
     )
     assert (record.robot.type, record.teleop.type) == ("clipft_diff_drive", "keyboard_rover")
     assert wrapped_config(record.robot.base, "base").type == "earthrover_mini_plus"
+
+
+def test_a_bases_heading_can_come_from_the_marker_on_its_object(tmp_path):
+    from clipft.robots.world import PositionSource
+
+    class MarkerSource:  # a camera reading the chair's marker: it moved 0.1 m along +y, facing +y
+        def __init__(self):
+            self.poses = [(np.array([0.5, 0.0, 0.4]), 0.3), (np.array([0.5, 0.1, 0.4]), 0.3)]
+
+        def pose(self, image, marker_id):
+            return self.poses.pop(0)
+
+    clock = FakeClock()
+    base = DiffDriveBase(
+        DiffDriveBaseConfig(calibration_dir=tmp_path, base={"type": "clipft_test_wheels"}), FakeWheels(), clock
+    )
+    with SafeSession(base):  # dead reckoning says theta = 0 (nothing was commanded)
+        source = PositionSource("marker", 3, MarkerSource(), heading_offset=math.pi / 2 - 0.3)
+        world = RobotWorld(base, "chair-rearrangement", np.zeros(3), source)
+        world.reset()
+        observation = world.observe()
+    np.testing.assert_allclose(observation.robot[0, :2], [0.1, 0.0], atol=1e-12)  # along the heading, not across
+    np.testing.assert_allclose(observation.object[0], [0.5, 0.1, 0.4])

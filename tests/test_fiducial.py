@@ -58,6 +58,30 @@ def test_calibration_and_positions_within_5_mm_where_a_homography_errs_by_centim
     assert np.mean(homography_errors) > 0.02  # ignoring the box's 5 cm height misplaces it
 
 
+def test_a_markers_heading_follows_the_object_it_is_on(marked_scene):
+    """A base's heading from the marker on its object (``clipft run --marker-heading``): rotate the red
+    box (and its marker) about z and read the marker's top-edge direction back."""
+    from clipft.sim.rearrange import BOX_HALF, RED_MARKER
+
+    scene = marked_scene
+    intrinsics = fiducial.CameraIntrinsics.from_fovy(float(scene.model.cam("corner4").fovy[0]), 640, 640)
+    scene.reset(Variation(0, 3))
+    frame = fiducial.calibrate(scene.render(), intrinsics, scene_references())
+    source = fiducial.MarkerPositionSource(frame, {RED_MARKER: 2 * BOX_HALF})
+    _, unrotated = source.pose(scene.render(), RED_MARKER)
+    for yaw in (0.4, -0.7, 1.1):
+        scene._state.heading = yaw
+        scene._sync()
+        position, heading = source.pose(scene.render(), RED_MARKER)
+        assert np.angle(np.exp(1j * (heading - unrotated - yaw))) == pytest.approx(0.0, abs=np.radians(1.0))
+        assert np.linalg.norm((position - scene._state.position)[:2]) < 0.005
+    reference = scene_references()[0]  # a reference marker's edge lies along the table's +x
+    corners = fiducial.detect_markers(scene.render())[reference.id]
+    assert fiducial.marker_yaw(frame, corners, 0.0) == pytest.approx(0.0, abs=np.radians(1.0))
+    with pytest.raises(fiducial.FiducialError, match="marker 7 is not in view"):
+        source.pose(scene.render(), 7)
+
+
 def test_missing_markers_and_calibration_files_are_clear_errors(tmp_path):
     blank = np.full((120, 160, 3), 255, dtype=np.uint8)
     with pytest.raises(fiducial.FiducialError, match="at least 2 of the reference markers"):

@@ -201,6 +201,7 @@ def test_clipft_run_drives_a_twin_and_writes_the_trial(tmp_path, capsys):
         (["--task=box-rearrangement", "--position=marker"], "needs --calibration"),
         (["--task=box-rearrangement", "--scorer.kind=ppo"], "MetaWorld only"),
         (["--task=box-rearrangement", "--goal=[0.1, 0.2]"], "x, y, z"),
+        (["--task=chair-rearrangement", "--marker-heading=0.0"], "needs --position marker"),
     ]:
         assert main([*argv, *bad, f"--output={tmp_path / 'bad'}"]) == 2
         assert message in capsys.readouterr().err

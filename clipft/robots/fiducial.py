@@ -187,19 +187,33 @@ def marker_centre_pixel(corners: np.ndarray) -> np.ndarray:
     return p0 + s * d1
 
 
-def marker_position(frame: TableFrame, corners: np.ndarray, height: float) -> np.ndarray:
-    """x, y, z (table frame) of a marker lying flat at ``height`` from its image corners."""
+def _on_plane(frame: TableFrame, pixels: np.ndarray, height: float) -> np.ndarray:
+    """Table-frame points (N, 3) where the viewing rays of ``pixels`` (N, 2) meet the plane z = height."""
     cv2 = _cv2()
     intrinsics = frame.intrinsics
-    pixel = marker_centre_pixel(corners).reshape(1, 1, 2)
-    normalised = cv2.undistortPoints(pixel, intrinsics.matrix(), np.asarray(intrinsics.distortion)).reshape(2)
+    normalised = cv2.undistortPoints(
+        np.asarray(pixels, dtype=np.float64).reshape(-1, 1, 2), intrinsics.matrix(), np.asarray(intrinsics.distortion)
+    ).reshape(-1, 2)
     rotation = np.asarray(frame.rotation)
-    direction = rotation.T @ np.array([normalised[0], normalised[1], 1.0])  # ray in the table frame
+    directions = np.column_stack([normalised, np.ones(len(normalised))]) @ rotation  # rays in the table frame
     centre = frame.camera_centre()
-    if abs(direction[2]) < 1e-9:
+    if np.any(np.abs(directions[:, 2]) < 1e-9):
         raise FiducialError("the marker's viewing ray is parallel to the table")
-    scale = (height - centre[2]) / direction[2]
-    return centre + scale * direction
+    scale = (height - centre[2]) / directions[:, 2]
+    return centre + scale[:, None] * directions
+
+
+def marker_position(frame: TableFrame, corners: np.ndarray, height: float) -> np.ndarray:
+    """x, y, z (table frame) of a marker lying flat at ``height`` from its image corners."""
+    return _on_plane(frame, marker_centre_pixel(corners)[None], height)[0]
+
+
+def marker_yaw(frame: TableFrame, corners: np.ndarray, height: float) -> float:
+    """Heading (rad, table frame) of a marker lying flat at ``height``: the direction of its top
+    edge (OpenCV's corner 0 to corner 1, and the bottom edge 3 to 2, averaged) on that plane."""
+    points = _on_plane(frame, np.asarray(corners)[:4], height)
+    edge = (points[1] - points[0]) + (points[2] - points[3])
+    return float(np.arctan2(edge[1], edge[0]))
 
 
 def homography_position(frame: TableFrame, image: np.ndarray, corners: np.ndarray) -> np.ndarray:
@@ -237,6 +251,14 @@ class MarkerPositionSource:
         if marker_id not in found:
             raise FiducialError(f"marker {marker_id} is not in view")
         return found[marker_id]
+
+    def pose(self, image: np.ndarray, marker_id: int) -> tuple[np.ndarray, float]:
+        """The marker's position (x, y, z) and heading (rad) in the table frame."""
+        seen = detect_markers(image)
+        if marker_id not in seen or marker_id not in self.heights:
+            raise FiducialError(f"marker {marker_id} is not in view")
+        height = self.heights[marker_id]
+        return marker_position(self.frame, seen[marker_id], height), marker_yaw(self.frame, seen[marker_id], height)
 
 
 def marker_png(marker_id: int, pixels: int = 120, border: int = 20) -> bytes:

@@ -54,6 +54,9 @@ class RunConfig:
     marker_id: int = 0
     marker_height: float = 0.05
     """Height (m) of the object's marker above the table."""
+    marker_heading: float | None = None
+    """For a base with position marker: its heading is the marker's top-edge direction plus this
+    (rad) instead of its own dead-reckoned theta (0 when the marker's top edge points forward)."""
     camera_key: str = "front"
     """The observation key of the fixed camera the scorer sees."""
     output: str = "outputs/runs/robot-trial"
@@ -72,6 +75,8 @@ class RunConfig:
             self.scorer.model.validate()
         if self.position not in ("robot", "marker"):
             raise ConfigError(f"--position must be robot or marker, got {self.position!r}")
+        if self.marker_heading is not None and self.position != "marker":
+            raise ConfigError("--marker-heading needs --position marker (the heading is read from the object's marker)")
         if self.position == "marker" and not self.calibration:
             raise ConfigError("--position marker needs --calibration (the file `clipft calibrate` wrote)")
         if self.goal and len(self.goal) != 3:
@@ -129,7 +134,11 @@ def run_robot(cfg: RunConfig) -> dict:
         loaded[cfg.scorer.name] = load_model(cfg.scorer.model)
     scorer = build_scorer(cfg.scorer, task, loaded)
     markers = marker_source(cfg)
-    position = PositionSource() if markers is None else PositionSource("marker", cfg.marker_id, markers)
+    position = (
+        PositionSource()
+        if markers is None
+        else PositionSource("marker", cfg.marker_id, markers, heading_offset=cfg.marker_heading)
+    )
     robot = make_robot_from_config(cfg.robot)
     output = Path(cfg.output)
     output.mkdir(parents=True, exist_ok=True)

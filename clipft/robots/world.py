@@ -54,6 +54,9 @@ class PositionSource:
     marker_id: int = 0
     source: object | None = None
     """A :class:`clipft.robots.fiducial.MarkerPositionSource` for kind ``marker``."""
+    heading_offset: float | None = None
+    """For a base with kind ``marker``: its heading is the marker's (its top edge's direction) plus
+    this offset (rad), instead of the robot's own (dead-reckoned) theta. None: the robot's own."""
 
 
 class RobotWorld:
@@ -99,13 +102,17 @@ class RobotWorld:
             raise LostFrame(f"observation has no camera frame {self.camera_key!r}")
         self.image = np.asarray(image)
         robot = np.array([raw["x"], raw["y"], raw.get("z", 0.0)], dtype=np.float64)
-        if self.position.kind == "marker":
+        marker_heading = None
+        if self.position.kind == "marker" and self.base and self.position.heading_offset is not None:
+            obj, yaw = self.position.source.pose(self.image, self.position.marker_id)
+            marker_heading = yaw + self.position.heading_offset
+        elif self.position.kind == "marker":
             obj = self.position.source.position(self.image, self.position.marker_id)
         else:
             obj = robot.copy()
         control = robot
         if self.base:
-            heading = float(raw["theta"])
+            heading = float(raw["theta"]) if marker_heading is None else marker_heading
             if self._before is not None:
                 previous, previous_heading = self._before
                 self._control[:2] += along_and_across(obj[:2] - previous[:2], previous_heading)
