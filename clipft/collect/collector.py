@@ -27,13 +27,13 @@ import numpy as np
 
 from clipft.collect.config import CollectConfig, ConfigError
 from clipft.collect.dataset import (
-    IMAGE_KEY,
     DatasetMeta,
     create_dataset,
     load_samples,
     merge_datasets,
     open_dataset,
     repo_id_for,
+    sample_frame,
     sampled_image_statistics,
     write_card,
 )
@@ -85,24 +85,22 @@ def rollout(scene, policy, task: TaskSpec, cfg: CollectConfig, episode: int, sto
         y = float(np.float32(observation.y))
         if abs(y - y_previous) > cfg.threshold:
             distance = scene.success_distance(observation)
-            yield {
-                IMAGE_KEY: scene.render(),
-                "observation.state": np.append(observation.robot_position, observation.gripper_opening).astype(
-                    np.float32
-                ),
-                "action": np.asarray(action, dtype=np.float32),
-                "robot_position": observation.robot_position.astype(np.float32),
-                "object_position": observation.object_position.astype(np.float32),
-                "target_position": observation.target_position.astype(np.float32),
-                "y": np.array([y], dtype=np.float32),
-                "y_previous": np.array([y_previous], dtype=np.float32),
-                "success_distance": np.array([distance], dtype=np.float32),
-                "success": np.array([distance <= task.success_distance], dtype=bool),
-                "metaworld_success": np.array([bool(info.get("success", False))], dtype=bool),
-                "rollout_step": np.array([step], dtype=np.int64),
-                "rollout_episode": np.array([episode], dtype=np.int64),
-                "task": task.t1,
-            }
+            yield sample_frame(
+                image=scene.render(),
+                state=np.append(observation.robot_position, observation.gripper_opening),
+                action=action,
+                robot=observation.robot_position,
+                obj=observation.object_position,
+                target=observation.target_position,
+                y=y,
+                y_previous=y_previous,
+                distance=distance,
+                success=distance <= task.success_distance,
+                metaworld_success=bool(info.get("success", False)),
+                step=step,
+                episode=episode,
+                task=task.t1,
+            )
         y_previous = y
 
 

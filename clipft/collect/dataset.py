@@ -55,6 +55,43 @@ def dataset_features(image_size: int) -> dict:
     }
 
 
+def sample_frame(
+    *,
+    image: np.ndarray,
+    state: np.ndarray,
+    action: np.ndarray,
+    robot: np.ndarray,
+    obj: np.ndarray,
+    target: np.ndarray,
+    y: float,
+    y_previous: float,
+    distance: float,
+    success: bool,
+    metaworld_success: bool,
+    step: int,
+    episode: int,
+    task: str,
+) -> dict:
+    """One dataset frame in the schema of :func:`dataset_features` (``collect`` and ``record`` both
+    build their samples here, so the schema lives in one place)."""
+    return {
+        IMAGE_KEY: image,
+        "observation.state": np.asarray(state, dtype=np.float32),
+        "action": np.asarray(action, dtype=np.float32),
+        "robot_position": np.asarray(robot, dtype=np.float32),
+        "object_position": np.asarray(obj, dtype=np.float32),
+        "target_position": np.asarray(target, dtype=np.float32),
+        "y": np.array([y], dtype=np.float32),
+        "y_previous": np.array([y_previous], dtype=np.float32),
+        "success_distance": np.array([distance], dtype=np.float32),
+        "success": np.array([success], dtype=bool),
+        "metaworld_success": np.array([metaworld_success], dtype=bool),
+        "rollout_step": np.array([step], dtype=np.int64),
+        "rollout_episode": np.array([episode], dtype=np.int64),
+        "task": task,
+    }
+
+
 FEATURE_DOCS = {
     IMAGE_KEY: "camera image, uint8 HxWx3, exactly as the controller sees it at evaluation time",
     "observation.state": "end-effector (hand) position x, y, z in metres and gripper opening",

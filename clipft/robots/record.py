@@ -166,7 +166,7 @@ def record(cfg: RecordConfig) -> dict:
 
 
 def _record_episode(robot, teleop, task, cfg, goal, markers, episode, period, stop) -> list[dict]:
-    from clipft.collect.dataset import IMAGE_KEY
+    from clipft.collect.dataset import sample_frame
 
     frames = []
     pacing = ControlPeriod(period)
@@ -193,24 +193,24 @@ def _record_episode(robot, teleop, task, cfg, goal, markers, episode, period, st
             distance = success_distance(task.name, obj, goal)
             action = np.zeros(4, dtype=np.float32)
             action[:2] = np.asarray(list(sent.values())[:2], dtype=np.float64) / limits
-            robot_position = np.array([observation["x"], observation["y"], observation.get("z", 0.0)], dtype=np.float32)
+            robot_position = np.array([observation["x"], observation["y"], observation.get("z", 0.0)])
             frames.append(
-                {
-                    IMAGE_KEY: _resize(np.asarray(observation[cfg.camera]), cfg.image_size),
-                    "observation.state": np.append(robot_position, 1.0).astype(np.float32),
-                    "action": action,
-                    "robot_position": robot_position,
-                    "object_position": obj.astype(np.float32),
-                    "target_position": goal.astype(np.float32),
-                    "y": np.array([y], dtype=np.float32),
-                    "y_previous": np.array([y_previous], dtype=np.float32),
-                    "success_distance": np.array([distance], dtype=np.float32),
-                    "success": np.array([distance <= task.success_distance], dtype=bool),
-                    "metaworld_success": np.array([distance <= task.success_distance], dtype=bool),
-                    "rollout_step": np.array([step], dtype=np.int64),
-                    "rollout_episode": np.array([episode], dtype=np.int64),
-                    "task": task.t1,
-                }
+                sample_frame(
+                    image=_resize(np.asarray(observation[cfg.camera]), cfg.image_size),
+                    state=np.append(robot_position, 1.0),
+                    action=action,
+                    robot=robot_position,
+                    obj=obj,
+                    target=goal,
+                    y=y,
+                    y_previous=y_previous,
+                    distance=distance,
+                    success=distance <= task.success_distance,
+                    metaworld_success=distance <= task.success_distance,
+                    step=step,
+                    episode=episode,
+                    task=task.t1,
+                )
             )
         y_previous = y
     return frames
