@@ -383,6 +383,30 @@ COMMANDS: dict[str, Callable[[list[str]], int]] = {
 }
 
 
+def private_datasets_cache() -> Path | None:
+    """Keep Hugging Face's datasets cache in a temporary folder removed at exit, unless the user chose one.
+
+    Every ``LeRobotDataset`` opened copies the dataset's parquet files into that cache, one new
+    entry per dataset state (``collect`` and ``record`` when they finish or resume, ``info``,
+    ``push``): gigabytes that nothing reads again, since clipft and lerobot read the dataset's own
+    files. ``HF_DATASETS_CACHE`` set in the environment is left alone. Returns the folder used.
+    """
+    import os
+
+    if "HF_DATASETS_CACHE" in os.environ:
+        return None
+    import atexit
+    import shutil
+    import tempfile
+
+    path = Path(tempfile.mkdtemp(prefix="clipft-hf-datasets-"))
+    os.environ["HF_DATASETS_CACHE"] = str(path)  # read by `datasets` when it is imported (workers too)
+    if "datasets.config" in sys.modules:  # already imported (clipft used as a library)
+        sys.modules["datasets.config"].HF_DATASETS_CACHE = path
+    atexit.register(shutil.rmtree, path, ignore_errors=True)
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help", "help"):
@@ -399,6 +423,7 @@ def main(argv: list[str] | None = None) -> int:
     from clipft.collect.config import ConfigError
     from clipft.tasks import TaskError
 
+    private_datasets_cache()
     try:
         return COMMANDS[command](rest)
     except (ConfigError, TaskError) as error:

@@ -2,6 +2,8 @@
 axes for a wheeled base, the Goal oracle closing the loop, and collection into a LeRobot dataset."""
 
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -177,3 +179,26 @@ def test_the_ppo_baseline_is_refused_on_the_rearrangement_tasks(tmp_path):
     suite = EvalConfig(tasks="box-rearrangement", scorers=[ScorerConfig(name="PPO", kind="ppo", policy=str(policy))])
     with pytest.raises(ConfigError, match="MetaWorld tasks only, not box-rearrangement"):
         suite.validate()
+
+
+def test_clipft_commands_keep_the_datasets_cache_copies_out_of_the_users_cache(tmp_path, monkeypatch):
+    """Each LeRobotDataset opened copies its parquet files into Hugging Face's datasets cache; clipft's
+    commands keep those copies in a temporary folder unless HF_DATASETS_CACHE was set."""
+    import datasets.config
+
+    from clipft.cli import main
+
+    user_cache = tmp_path / "user-cache"
+    monkeypatch.delenv("HF_DATASETS_CACHE")
+    monkeypatch.setattr(datasets.config, "HF_DATASETS_CACHE", user_cache)  # where the copies would go
+    output = tmp_path / "data"
+    argv = ["collect", "--task=box-rearrangement", "--samples=20", f"--output={output}", "--image_size=32"]
+    assert main(argv) == 0  # opens the finished dataset with LeRobotDataset
+    assert main(["info", str(output / "box-rearrangement")]) == 0
+    private = Path(os.environ["HF_DATASETS_CACHE"])
+    assert private != user_cache and any(private.iterdir())  # the copies went to the private folder
+    assert not user_cache.exists()
+    monkeypatch.setenv("HF_DATASETS_CACHE", str(user_cache))  # a cache the user chose is kept
+    from clipft.cli import private_datasets_cache
+
+    assert private_datasets_cache() is None and os.environ["HF_DATASETS_CACHE"] == str(user_cache)
