@@ -361,3 +361,46 @@ def test_a_bases_heading_can_come_from_the_marker_on_its_object(tmp_path):
         observation = world.observe()
     np.testing.assert_allclose(observation.robot[0, :2], [0.1, 0.0], atol=1e-12)  # along the heading, not across
     np.testing.assert_allclose(observation.object[0], [0.5, 0.1, 0.4])
+
+
+def test_keyboard_xy_teleop_moves_with_arrow_keys_in_metres():
+    import types
+
+    from lerobot.teleoperators.utils import make_teleoperator_from_config
+
+    from clipft.robots import ClipftKeyboardXY, ClipftKeyboardXYConfig
+
+    teleop = make_teleoperator_from_config(ClipftKeyboardXYConfig(step=0.02))
+    assert isinstance(teleop, ClipftKeyboardXY)
+    teleop.connect(listener=False)  # key events below stand in for pynput's listener
+    up, right, a = (
+        types.SimpleNamespace(name="up"),
+        types.SimpleNamespace(name="right"),
+        types.SimpleNamespace(char="A"),
+    )
+    teleop.press(up)
+    teleop.press(right)
+    assert teleop.get_action() == {"delta_x": 0.02, "delta_y": 0.02}  # held keys act every step
+    teleop.release(right)
+    teleop.press(a)
+    teleop.press(types.SimpleNamespace(name="shift"))  # not a direction: ignored
+    assert teleop.get_action() == {"delta_x": -0.02, "delta_y": 0.02}
+    teleop.release(up)
+    teleop.release(a)
+    assert teleop.get_action() == {"delta_x": 0.0, "delta_y": 0.0}
+    flipped = ClipftKeyboardXY(ClipftKeyboardXYConfig(step=0.01, flip_y=True))
+    flipped.connect(listener=False)
+    flipped.press(up)
+    assert flipped.get_action() == {"delta_x": 0.0, "delta_y": -0.01}
+    flipped.press(types.SimpleNamespace(name="esc"))
+    assert not flipped.is_connected
+
+
+def test_keyboard_xy_teleop_without_pynput_says_how_to_get_it(monkeypatch):
+    import sys
+
+    from clipft.robots import ClipftKeyboardXY, ClipftKeyboardXYConfig
+
+    monkeypatch.setitem(sys.modules, "pynput", None)  # import fails as on a machine without it
+    with pytest.raises(ImportError, match="pip install pynput"):
+        ClipftKeyboardXY(ClipftKeyboardXYConfig()).connect()

@@ -3,7 +3,7 @@ clamps, and object positions from fiducial markers.
 
 Importing this package registers clipft's robot types with LeRobot (``clipft_sim_arm``,
 ``clipft_sim_base``, ``mycobot_280``, and the adapters of LeRobot's own robots ``clipft_ee_arm`` and
-``clipft_diff_drive``) and the ``clipft_scripted`` teleoperator; the ``lerobot_robot_clipft`` plugin distribution does it
+``clipft_diff_drive``) and the ``clipft_scripted`` and ``clipft_keyboard_xy`` teleoperators; the ``lerobot_robot_clipft`` plugin distribution does it
 for LeRobot's own tools (``lerobot-record --robot.type=mycobot_280 ...``).
 """
 
@@ -16,13 +16,15 @@ from clipft.robots.config_robots import (
     MyCobot280Config,
 )
 from clipft.robots.robots import ClipftSimArm, ClipftSimBase, MyCobot280
-from clipft.robots.teleop import ClipftScripted, ClipftScriptedConfig
+from clipft.robots.teleop import ClipftKeyboardXY, ClipftKeyboardXYConfig, ClipftScripted, ClipftScriptedConfig
 
 __all__ = [
     "ClipftSimArm",
     "ClipftSimArmConfig",
     "ClipftSimBase",
     "ClipftSimBaseConfig",
+    "ClipftKeyboardXY",
+    "ClipftKeyboardXYConfig",
     "ClipftScripted",
     "ClipftScriptedConfig",
     "DiffDriveBase",

@@ -9,7 +9,8 @@ finished episode and ``--resume`` continues to the target. Between episodes a re
 a simulated twin re-draws its scene; a real robot pauses ``reset_s`` for a person to reset it.
 
 Teleoperators are LeRobot's (``--teleop.type=keyboard_rover`` for a base: its ``linear.vel`` /
-``angular.vel`` match clipft's base; LeRobot 0.4.4's ``keyboard_ee`` drops arrow keys) or
+``angular.vel`` match clipft's base), ``clipft_keyboard_xy`` for an arm (arrow keys or W/A/S/D in
+metres; LeRobot 0.4.4's ``keyboard_ee`` drops arrow keys and sends unit steps), or
 ``clipft_scripted``: the collection behaviour policy of ``clipft collect`` (towards and away from
 the goal, with noise and reversals) driving the robot from its own observations, for twins and
 for rehearsing a real setup.
