@@ -122,6 +122,29 @@ def test_augmentation_moves_both_images_of_a_pair_alike():
     assert torch.equal(augment_pairs(flat, generator, 0, 0.0), flat)
 
 
+def test_mirroring_flips_both_images_of_marked_pairs_only():
+    from clipft.train.trainer import augment_pairs
+
+    generator = torch.Generator().manual_seed(0)
+    count = 64
+    images = torch.randint(0, 255, (2 * count, 3, 4, 6), dtype=torch.uint8, generator=generator)
+    flippable = torch.arange(count) % 2 == 0  # pairs of a mirror-symmetric task: the even ones
+    original = images.clone()
+    out = augment_pairs(images, generator, shift=0, brightness=0.0, flippable=flippable)
+    assert torch.equal(images, original), "the input is not modified"
+    flipped = []
+    for row in range(count):
+        first_flipped = torch.equal(out[row], images[row].flip(-1))
+        assert first_flipped or torch.equal(out[row], images[row])
+        assert torch.equal(out[count + row], images[count + row].flip(-1) if first_flipped else images[count + row]), (
+            "the pair's second image is mirrored exactly when its first is"
+        )
+        flipped.append(first_flipped)
+    flipped = torch.tensor(flipped)
+    assert not flipped[~flippable].any(), "pairs of other tasks are never mirrored"
+    assert 8 <= int(flipped[flippable].sum()) <= 24, "marked pairs are mirrored with probability 0.5"
+
+
 def test_near_pairs_are_close_frames_of_one_episode():
     task = frames([0] * 6 + [1] * 6 + [2] * 1, [float(i) for i in range(13)])
     _, first, second = sample_pairs([task], 400, torch.Generator().manual_seed(2), near_fraction=1.0, near_window=2)

@@ -124,6 +124,7 @@ def test_bad_inputs_fail_before_training(datasets, tmp_path):
         ({"model": ModelConfig(architecture="ViT-Q-99")}, ModelError, "not an open_clip architecture"),
         ({"model": ModelConfig(pretrained=str(tmp_path / "none.pt"))}, ModelError, "neither a checkpoint file"),
         ({"data": DataConfig(datasets=list(datasets), tasks=["door-open"])}, ConfigError, "door-open"),
+        ({"data": DataConfig(datasets=list(datasets), augment_flip_tasks=["box-rearr"])}, ConfigError, "box-rearr"),
     ]
     for changes, error, message in cases:
         output = tmp_path / f"run-{message.split()[0]}"

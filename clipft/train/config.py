@@ -41,6 +41,11 @@ class DataConfig:
     augment_brightness: float = 0.0
     """Training augmentation (not the paper's): scale both images of a pair by the same random
     factor in [1 - b, 1 + b]; 0 turns it off."""
+    augment_flip_tasks: list[str] = field(default_factory=list)
+    """Training augmentation (not the paper's): the tasks whose pairs are mirrored left-right
+    (both images alike) with probability 0.5. Only for a scene and camera that are mirror-symmetric
+    about the image's vertical axis, where a mirrored picture is another valid scene with the same
+    distance to the goal (the box twin); elsewhere the model would learn a mirrored world too."""
 
     def validate(self) -> None:
         if not self.datasets:
@@ -61,6 +66,11 @@ class DataConfig:
             raise ConfigError(f"data.augment_shift must be >= 0 pixels, got {self.augment_shift}")
         if not 0 <= self.augment_brightness < 1:
             raise ConfigError(f"data.augment_brightness must be in [0, 1), got {self.augment_brightness}")
+        if self.tasks and set(self.augment_flip_tasks) - set(self.tasks):
+            raise ConfigError(
+                f"data.augment_flip_tasks names {', '.join(sorted(set(self.augment_flip_tasks) - set(self.tasks)))}, "
+                f"which data.tasks does not train (data.tasks: {', '.join(self.tasks)})"
+            )
 
 
 @dataclass

@@ -144,14 +144,26 @@ class PairBatch:
     task_index: torch.Tensor
 
 
-def augment_pairs(images: torch.Tensor, generator: torch.Generator, shift: int, brightness: float) -> torch.Tensor:
-    """The same random shift and brightness for both images of each pair (uint8 (2B, 3, S, S) in and out).
+def augment_pairs(
+    images: torch.Tensor,
+    generator: torch.Generator,
+    shift: int,
+    brightness: float,
+    flippable: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """The same random shift, brightness and mirroring for both images of each pair (uint8 (2B, 3, S, S) in and out).
 
     Rows ``i`` and ``B + i`` are a pair. A shift moves the picture by (dy, dx) pixels, repeating
-    the edge pixels into the uncovered border; a brightness factor scales the pixel values.
+    the edge pixels into the uncovered border; a brightness factor scales the pixel values;
+    pairs marked in ``flippable`` (bool (B,)) are mirrored left-right with probability 0.5.
     """
     count = len(images) // 2
     out = images
+    if flippable is not None and bool(flippable.any()):
+        flip = flippable & (torch.rand(count, generator=generator) < 0.5)
+        rows = torch.cat([flip, flip]).nonzero().flatten()
+        out = out.clone()
+        out[rows] = out[rows].flip(-1)
     if shift > 0:
         size = images.shape[-1]
         padded = torch.nn.functional.pad(images.float(), (shift, shift, shift, shift), mode="replicate").to(torch.uint8)
@@ -178,8 +190,11 @@ def draw_batch(
     brightness: float = 0.0,
     near_fraction: float = 0.0,
     near_window: int = 4,
+    flip_tasks: torch.Tensor | None = None,
 ) -> PairBatch:
-    """Sample ``count`` pairs and gather their images and labels from the in-memory frames."""
+    """Sample ``count`` pairs and gather their images and labels from the in-memory frames.
+
+    ``flip_tasks`` (bool, one per task) marks the tasks whose pairs may be mirrored left-right."""
     task_index, first, second = sample_pairs(tasks, count, generator, margin, near_fraction, near_window)
     images = torch.empty((2 * count, *tasks[0].images.shape[1:]), dtype=torch.uint8)
     y1 = torch.empty(count, dtype=torch.float64)
@@ -189,8 +204,9 @@ def draw_batch(
         if len(rows):
             images[rows], images[count + rows] = task.images[first[rows]], task.images[second[rows]]
             y1[rows], y2[rows] = task.y[first[rows]], task.y[second[rows]]
-    if shift or brightness:
-        images = augment_pairs(images, generator, shift, brightness)
+    flippable = None if flip_tasks is None or not bool(flip_tasks.any()) else flip_tasks[task_index]
+    if shift or brightness or flippable is not None:
+        images = augment_pairs(images, generator, shift, brightness, flippable)
     return PairBatch(normalise_images(images, mean, std), y1, y2, task_index)
 
 
@@ -304,6 +320,13 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     torch.manual_seed(_seed(cfg.seed, "init"))
     model, model_config, image_size, tokenizer = load_model(cfg.model)
     frames = load_task_frames(cfg.data.datasets, image_size, cfg.data.tasks or None, cfg.data.frame_stride)
+    unknown_flips = sorted(set(cfg.data.augment_flip_tasks) - {task.name for task in frames})
+    if unknown_flips:
+        raise ConfigError(
+            f"data.augment_flip_tasks names {', '.join(unknown_flips)}, but the datasets hold "
+            f"{', '.join(task.name for task in frames)}"
+        )
+    flip_tasks = torch.tensor([task.name in cfg.data.augment_flip_tasks for task in frames])
     split_generator = torch.Generator().manual_seed(_seed(cfg.seed, "split"))
     splits = [split_by_episode(task, cfg.data.validation_fraction, split_generator) for task in frames]
     del frames  # the split parts are copies: free the whole before training
@@ -363,6 +386,7 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
                     cfg.data.augment_brightness,
                     cfg.data.near_pairs,
                     cfg.data.near_window,
+                    flip_tasks,
                 )
                 with accelerator.accumulate(encoder), accelerator.autocast():
                     loss, scale = pair_loss(encoder, pairs, tokens, text_rows, device, cfg.data.in_batch_negatives)
