@@ -1,5 +1,6 @@
 # Run: clipft collect datasets/rearrange-heldout.yaml
-# Held-out data of the rearrangement twins (another seed) for text accuracy (paper Table 8) in eval/rearrange-sim.yaml.
+# Held-out data of the rearrangement twins (another seed, the behaviour of datasets/rearrange.yaml) for text
+# accuracy (paper Table 8) in eval/rearrange-sim.yaml.
 task: chair-rearrangement,box-rearrangement
 samples: 400
 output: outputs/datasets/rearrange-heldout
@@ -7,5 +8,9 @@ threshold: 0.001
 image_size: 224
 camera: corner4
 seed: 2000
-episode_steps: 100
+episode_steps: 30
 workers: 1
+behaviour:
+  end_tolerance: 0.03
+  end_dwell_steps: 1
+  phase_step_limit: 40

@@ -1,6 +1,8 @@
 # Run: clipft collect datasets/rearrange.yaml [--workers 2] [--resume]
-# The simulated twins of the paper's real-robot tasks (section 5): 4,000 samples per robot, as the paper collected;
-# 100-step rollouts, so about 50 initial positions per task.
+# The simulated twins of the paper's real-robot tasks (section 5): 4,000 samples per robot, as the paper collected.
+# 30-step rollouts (about 150 initial positions per task) whose behaviour reverses within 3 cm of the goal
+# after one step there: with the MetaWorld defaults (1 cm, 5 steps) the noisy box dwelt at its goal and a
+# quarter of its frames lay within 9 mm of it, pairs of near-equal distance that teach nothing.
 task: chair-rearrangement,box-rearrangement
 samples: 4000
 output: outputs/datasets/rearrange
@@ -8,5 +10,9 @@ threshold: 0.001
 image_size: 224
 camera: corner4
 seed: 1000
-episode_steps: 100
+episode_steps: 30
 workers: 1
+behaviour:
+  end_tolerance: 0.03
+  end_dwell_steps: 1
+  phase_step_limit: 40

@@ -1,8 +1,8 @@
-# Run: clipft collect datasets/rearrange.yaml && clipft collect datasets/rearrange-heldout.yaml && clipft train recipes/tiny-rearrange.yaml && clipft train recipes/tiny-rearrange-near.yaml && clipft eval eval/rearrange-sim.yaml
+# Run: clipft collect datasets/rearrange.yaml && clipft collect datasets/rearrange-heldout.yaml && clipft train recipes/tiny-rearrange.yaml && clipft eval eval/rearrange-sim.yaml
 # Simulated twins of the paper's real-robot tasks (section 5, Tables 7-8): chair- and box-rearrangement,
 # the paper's protocol of 5 initial positions x 6 trials, 200 steps of 0.2 s (chair) and 50 of 1.0 s (box),
-# each task's own gains (c = 0.1, c = 0.02); the tiny model fine-tuned on 4,000 samples per twin, and its
-# second stage with near pairs.
+# each task's own gains (c = 0.1, c = 0.02); the tiny model fine-tuned on 4,000 samples per twin.
+# --seed=1, --seed=2 draw other initial positions (the README reports those too).
 tasks: chair-rearrangement,box-rearrangement
 trials: 30
 steps: 0
@@ -19,13 +19,8 @@ scorers:
 - name: tiny (finetune)
   kind: clip
   model:
-    architecture: clipft-tiny-p16-112
+    architecture: clipft-tiny-p32-224
     pretrained: local-dir:outputs/runs/tiny-rearrange/export
-- name: tiny (finetune, near pairs)
-  kind: clip
-  model:
-    architecture: clipft-tiny-p16-112
-    pretrained: local-dir:outputs/runs/tiny-rearrange-near/export
 text_accuracy_datasets:
 - outputs/datasets/rearrange-heldout/chair-rearrangement
 - outputs/datasets/rearrange-heldout/box-rearrangement

@@ -1,9 +1,11 @@
 # Run: clipft collect datasets/rearrange.yaml && clipft train recipes/tiny-rearrange.yaml
-# clipft's ~8M-parameter ViT from scratch on the two rearrangement twins (4,000 samples each), one model for both
-# robots as in the paper (section 5); sized for a 2-core CPU.
+# One tiny model for both rearrangement twins (section 5), from scratch on their 4,000 samples each: clipft's
+# tiny ViT at 224 px (32-px patches, the same 49 tokens as the 112-px model), a quarter of the pairs two frames
+# at most 2 samples apart in one episode (not the paper's: the one-move differences the controller scores).
+# About 25 minutes on one core of the 2-core machine.
 output: outputs/runs/tiny-rearrange
 model:
-  architecture: clipft-tiny-p16-112
+  architecture: clipft-tiny-p32-224
   pretrained: ""
 data:
   datasets:
@@ -11,7 +13,9 @@ data:
   - outputs/datasets/rearrange/box-rearrangement
   validation_fraction: 0.1
   validation_pairs: 2000
-steps: 1000
+  near_pairs: 0.25
+  near_window: 2
+steps: 1500
 pairs_per_step: 64
 learning_rate: 0.0005
 weight_decay: 0.1

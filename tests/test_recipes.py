@@ -19,7 +19,6 @@ def test_every_recipe_parses_and_validates():
         "multitask.yaml",
         "smoke.yaml",
         "tiny-multitask.yaml",
-        "tiny-rearrange-near.yaml",
         "tiny-rearrange.yaml",
     ]
     for recipe in recipes:
