@@ -79,8 +79,12 @@ def test_eval_writes_every_output(tmp_path, heldout):
         for row in records
     )
     assert 0.0 <= results["text_accuracy"]["window-close"]["tiny"] <= 1.0
+    bins = results["text_accuracy_by_gap"]["window-close"]["tiny"]
+    assert sum(count for _, count in bins.values()) == 100, "every pair falls in one |y2 - y1| bin"
+    weighted = sum(value * count for value, count in bins.values() if count)
+    assert weighted / 100 == pytest.approx(results["text_accuracy"]["window-close"]["tiny"])
     table = (tmp_path / "run" / "table.md").read_text()
-    assert "| window-close |" in table and "Text accuracy" in table
+    assert "| window-close |" in table and "Text accuracy" in table and "by |y2 - y1|" in table
 
 
 def test_same_suite_and_seed_give_the_same_records(tmp_path):

@@ -81,6 +81,20 @@ def frames(episodes, y=None):
     )
 
 
+def test_accuracy_by_gap_bins_pairs_by_their_distance_change():
+    from clipft.eval.evaluate import accuracy_by_gap
+
+    correct = torch.tensor([True, False, True, True, False, True])
+    gap = torch.tensor([0.001, 0.004, 0.007, 0.03, 0.03, 0.2])  # m
+    assert accuracy_by_gap(correct, gap) == {
+        "< 0.5 cm": [0.5, 2],
+        "0.5-1 cm": [1.0, 1],
+        "1-2 cm": [None, 0],
+        "2-5 cm": [0.5, 2],
+        ">= 5 cm": [1.0, 1],
+    }
+
+
 def test_split_is_by_episode():
     task = frames([0] * 5 + [1] * 5 + [2] * 5 + [3] * 5 + [4] * 5)
     train, validation = split_by_episode(task, 0.4, torch.Generator().manual_seed(0))

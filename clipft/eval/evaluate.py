@@ -357,7 +357,7 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
     progress.close()
     results = summarise(cfg, tasks, episodes_path)
     if cfg.text_accuracy_datasets and not stop and cfg.shard_index_and_count()[0] == 0:
-        results["text_accuracy"] = text_accuracy_table(cfg, tasks, loaded)
+        results["text_accuracy"], results["text_accuracy_by_gap"] = text_accuracy_table(cfg, tasks, loaded)
     write_outputs(output, cfg, tasks, results, episodes_path)
     results["complete"] = not stop
     if results["complete"] and cfg.record_in_model_card and cfg.shard_index_and_count()[1] == 1:
@@ -394,6 +394,7 @@ def merge_evaluations(shards: list[Path], output: Path) -> dict:
     seen: set = set()
     lines = []
     text_accuracy: dict = {}
+    by_gap: dict = {}
     for shard in shards:
         absorb_worker_records(shard, shard / EPISODES)
         repair_records(shard / EPISODES)
@@ -407,13 +408,17 @@ def merge_evaluations(shards: list[Path], output: Path) -> dict:
                         lines.append(line)
         results_path = shard / "results.json"
         if results_path.is_file():
-            text_accuracy = json.loads(results_path.read_text()).get("text_accuracy") or text_accuracy
+            shard_results = json.loads(results_path.read_text())
+            text_accuracy = shard_results.get("text_accuracy") or text_accuracy
+            by_gap = shard_results.get("text_accuracy_by_gap") or by_gap
         for gif in shard.glob("gif_*.gif"):
             shutil.copy2(gif, output / gif.name)
     episodes_path.write_text("".join(line + "\n" for line in lines))
     results = summarise(cfg, tasks, episodes_path)
     if text_accuracy:
         results["text_accuracy"] = text_accuracy
+    if by_gap:
+        results["text_accuracy_by_gap"] = by_gap
     write_outputs(output, cfg, tasks, results, episodes_path)
     expected = len(tasks) * len(cfg.scorers) * cfg.trials
     results["complete"] = len(seen) == expected
@@ -470,14 +475,31 @@ def summarise(cfg: EvalConfig, tasks: list[TaskSpec], episodes_path: Path) -> di
     }
 
 
-def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) -> dict:
-    """Paper Table 5: A over random pairs of held-out frames, per task and CLIP scorer."""
+GAP_EDGES = (0.0, 0.005, 0.01, 0.02, 0.05, float("inf"))
+"""Bins of |y2 - y1| (m) for text accuracy by gap: near-ties are where a model errs."""
+GAP_LABELS = ("< 0.5 cm", "0.5-1 cm", "1-2 cm", "2-5 cm", ">= 5 cm")
+
+
+def accuracy_by_gap(correct, gap) -> dict[str, list]:
+    """{bin label: [accuracy or None, pairs]} of per-pair correctness (bool) binned by |y2 - y1| (m)."""
+    table = {}
+    for label, low, high in zip(GAP_LABELS, GAP_EDGES[:-1], GAP_EDGES[1:], strict=True):
+        inside = (gap >= low) & (gap < high)
+        count = int(inside.sum())
+        table[label] = [float(correct[inside].double().mean()) if count else None, count]
+    return table
+
+
+def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) -> tuple[dict, dict]:
+    """Paper Table 5: A over random pairs of held-out frames, per task and CLIP scorer; and, beside
+    it, A by |y2 - y1| (``accuracy_by_gap``)."""
     import torch
 
     from clipft.train.data import load_task_frames, sample_pairs
-    from clipft.train.loss import text_accuracy
+    from clipft.train.loss import similarity_difference
 
     table: dict = {}
+    by_gap: dict = {}
     for scorer_config in cfg.scorers:
         if scorer_config.kind != "clip":
             continue
@@ -495,10 +517,21 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
             features[used] = torch.cat(
                 [scorer.encode(images[start : start + 256]) for start in range(0, len(images), 256)]
             )
-            table.setdefault(task.name, {})[scorer_config.name] = text_accuracy(
-                features[first], features[second], scorer.text_features, frames.y[first], frames.y[second]
-            )
-    return table
+            margin = similarity_difference(features[first], features[second], scorer.text_features).double()
+            gap = (frames.y[first] - frames.y[second]).double()
+            correct = (margin * gap) >= 0  # the paper's a_t, as clipft.train.loss.text_accuracy
+            table.setdefault(task.name, {})[scorer_config.name] = float(correct.double().mean())
+            by_gap.setdefault(task.name, {})[scorer_config.name] = accuracy_by_gap(correct, gap.abs())
+    return table, by_gap
+
+
+def _gap_rows(by_gap: dict) -> dict:
+    """{scorer: {task: bins}} from results' {task: {scorer: bins}}."""
+    rows: dict = {}
+    for task, scorers in by_gap.items():
+        for scorer, bins in scorers.items():
+            rows.setdefault(scorer, {})[task] = bins
+    return rows
 
 
 def _markdown_table(title: str, tasks: list[str], scorers: list[str], value) -> str:
@@ -541,6 +574,19 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                 lambda task, scorer: f"{accuracy[task][scorer]:.3f}" if scorer in accuracy.get(task, {}) else "-",
             )
         )
+    for scorer, rows in _gap_rows(results.get("text_accuracy_by_gap") or {}).items():
+        lines = [
+            f"### Text accuracy A of {scorer} by |y2 - y1| (accuracy, pairs)",
+            "",
+            "| Task | " + " | ".join(GAP_LABELS) + " |",
+            "|---|" + "---|" * len(GAP_LABELS),
+        ]
+        for task, bins in rows.items():
+            cells = [
+                f"{value:.2f} ({count})" if value is not None else f"- ({count})" for value, count in bins.values()
+            ]
+            lines.append(f"| {task} | " + " | ".join(cells) + " |")
+        parts.append("\n".join(lines) + "\n")
     (output / "table.md").write_text("\n".join(parts))
     (output / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     with (output / "results.csv").open("w", newline="") as stream:
