@@ -496,7 +496,7 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
     import torch
 
     from clipft.train.data import load_task_frames, sample_pairs
-    from clipft.train.loss import similarity_difference
+    from clipft.train.loss import pair_correct
 
     table: dict = {}
     by_gap: dict = {}
@@ -517,11 +517,10 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
             features[used] = torch.cat(
                 [scorer.encode(images[start : start + 256]) for start in range(0, len(images), 256)]
             )
-            margin = similarity_difference(features[first], features[second], scorer.text_features).double()
-            gap = (frames.y[first] - frames.y[second]).double()
-            correct = (margin * gap) >= 0  # the paper's a_t, as clipft.train.loss.text_accuracy
+            y1, y2 = frames.y[first], frames.y[second]
+            correct = pair_correct(features[first], features[second], scorer.text_features, y1, y2)
             table.setdefault(task.name, {})[scorer_config.name] = float(correct.double().mean())
-            by_gap.setdefault(task.name, {})[scorer_config.name] = accuracy_by_gap(correct, gap.abs())
+            by_gap.setdefault(task.name, {})[scorer_config.name] = accuracy_by_gap(correct, (y1 - y2).abs())
     return table, by_gap
 
 

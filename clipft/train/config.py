@@ -66,11 +66,6 @@ class DataConfig:
             raise ConfigError(f"data.augment_shift must be >= 0 pixels, got {self.augment_shift}")
         if not 0 <= self.augment_brightness < 1:
             raise ConfigError(f"data.augment_brightness must be in [0, 1), got {self.augment_brightness}")
-        if self.tasks and set(self.augment_flip_tasks) - set(self.tasks):
-            raise ConfigError(
-                f"data.augment_flip_tasks names {', '.join(sorted(set(self.augment_flip_tasks) - set(self.tasks)))}, "
-                f"which data.tasks does not train (data.tasks: {', '.join(self.tasks)})"
-            )
 
 
 @dataclass

@@ -81,9 +81,16 @@ def similarity_difference(
     return similarity[:, 0] - similarity[:, 1]
 
 
+def pair_correct(
+    features1: torch.Tensor, features2: torch.Tensor, text_features: torch.Tensor, y1: torch.Tensor, y2: torch.Tensor
+) -> torch.Tensor:
+    """The paper's a_t per pair (bool): (R1 - R2)(y1 - y2) >= 0, R_i = cos(h1 - h2, g_i)."""
+    margin = similarity_difference(features1, features2, text_features).double()
+    return (margin * (y1 - y2).double()) >= 0
+
+
 def text_accuracy(
     features1: torch.Tensor, features2: torch.Tensor, text_features: torch.Tensor, y1: torch.Tensor, y2: torch.Tensor
 ) -> float:
-    """The paper's A: mean of a_t = 1 if (R1 - R2)(y1 - y2) >= 0, R_i = cos(h1 - h2, g_i)."""
-    margin = similarity_difference(features1, features2, text_features).double()
-    return float(((margin * (y1 - y2).double()) >= 0).double().mean())
+    """The paper's A: the mean of a_t (``pair_correct``)."""
+    return float(pair_correct(features1, features2, text_features, y1, y2).double().mean())

@@ -204,7 +204,7 @@ def draw_batch(
         if len(rows):
             images[rows], images[count + rows] = task.images[first[rows]], task.images[second[rows]]
             y1[rows], y2[rows] = task.y[first[rows]], task.y[second[rows]]
-    flippable = None if flip_tasks is None or not bool(flip_tasks.any()) else flip_tasks[task_index]
+    flippable = None if flip_tasks is None else flip_tasks[task_index]
     if shift or brightness or flippable is not None:
         images = augment_pairs(images, generator, shift, brightness, flippable)
     return PairBatch(normalise_images(images, mean, std), y1, y2, task_index)
@@ -326,7 +326,11 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
             f"data.augment_flip_tasks names {', '.join(unknown_flips)}, but the datasets hold "
             f"{', '.join(task.name for task in frames)}"
         )
-    flip_tasks = torch.tensor([task.name in cfg.data.augment_flip_tasks for task in frames])
+    flip_tasks = (
+        torch.tensor([task.name in cfg.data.augment_flip_tasks for task in frames])
+        if cfg.data.augment_flip_tasks
+        else None
+    )
     split_generator = torch.Generator().manual_seed(_seed(cfg.seed, "split"))
     splits = [split_by_episode(task, cfg.data.validation_fraction, split_generator) for task in frames]
     del frames  # the split parts are copies: free the whole before training
