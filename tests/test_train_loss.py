@@ -141,7 +141,7 @@ def test_mirroring_flips_both_images_of_marked_pairs_only():
 
     generator = torch.Generator().manual_seed(0)
     count = 64
-    images = torch.randint(0, 255, (2 * count, 3, 4, 6), dtype=torch.uint8, generator=generator)
+    images = torch.randint(0, 255, (2 * count, 3, 6, 6), dtype=torch.uint8, generator=generator)
     flippable = torch.arange(count) % 2 == 0  # pairs of a mirror-symmetric task: the even ones
     original = images.clone()
     out = augment_pairs(images, generator, shift=0, brightness=0.0, flippable=flippable)
@@ -157,6 +157,19 @@ def test_mirroring_flips_both_images_of_marked_pairs_only():
     flipped = torch.tensor(flipped)
     assert not flipped[~flippable].any(), "pairs of other tasks are never mirrored"
     assert 8 <= int(flipped[flippable].sum()) <= 24, "marked pairs are mirrored with probability 0.5"
+    both = augment_pairs(images, torch.Generator().manual_seed(1), shift=1, brightness=0.0, flippable=flippable)
+
+    def shifted(picture):  # every crop of the picture shifted by up to 1 pixel, edges repeated
+        padded = torch.nn.functional.pad(picture[None].float(), (1, 1, 1, 1), mode="replicate")[0].to(torch.uint8)
+        return [padded[:, dy : dy + 6, dx : dx + 6] for dy in range(3) for dx in range(3)]
+
+    mirrored_and_shifted = 0
+    for row in range(count):
+        as_is = any(torch.equal(both[row], crop) for crop in shifted(images[row]))
+        mirrored = any(torch.equal(both[row], crop) for crop in shifted(images[row].flip(-1)))
+        assert as_is or (mirrored and flippable[row]), "each image is shifted, and mirrored only if marked"
+        mirrored_and_shifted += int(mirrored and not as_is)
+    assert mirrored_and_shifted > 0, "mirroring survives the shift"
 
 
 def test_near_pairs_are_close_frames_of_one_episode():

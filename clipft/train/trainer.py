@@ -166,7 +166,7 @@ def augment_pairs(
         out[rows] = out[rows].flip(-1)
     if shift > 0:
         size = images.shape[-1]
-        padded = torch.nn.functional.pad(images.float(), (shift, shift, shift, shift), mode="replicate").to(torch.uint8)
+        padded = torch.nn.functional.pad(out.float(), (shift, shift, shift, shift), mode="replicate").to(torch.uint8)
         offsets = torch.randint(0, 2 * shift + 1, (count, 2), generator=generator)
         out = torch.empty_like(images)
         for row, (dy, dx) in enumerate(offsets.tolist()):
