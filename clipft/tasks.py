@@ -47,7 +47,11 @@ class TaskSpec:
     ``scalar`` (the decrease of the squared distance, the same for every input: a base whose
     inputs are velocities along its heading and about its axis)."""
     eval_positions: int = 0
-    """Initial positions of an evaluation: trial k starts from position k mod this (0: each trial its own)."""
+    """Initial positions of an evaluation protocol (0: each trial its own variation)."""
+    eval_trials_per_position: int = 0
+    """Trials from each of the ``eval_positions`` in one protocol set (the paper's 5 positions x 6 trials).
+    An evaluation's trials fill sets one after the other, set s from the variations of seed + s, so
+    ``--trials=150`` runs the protocol five times, on the initial positions of seeds seed .. seed + 4."""
 
     def controller_overrides(self) -> dict[str, float | bool]:
         return dict(self.controller_defaults)
@@ -113,6 +117,7 @@ REARRANGE_TASKS: dict[str, TaskSpec] = {
         controller_defaults=(("c", 0.1), ("approach", False), ("stuck_escape", False)),
         goal_signal="scalar",
         eval_positions=5,
+        eval_trials_per_position=6,
     ),
     "box-rearrangement": TaskSpec(
         name="box-rearrangement",
@@ -127,6 +132,7 @@ REARRANGE_TASKS: dict[str, TaskSpec] = {
         simulator="rearrange",
         controller_defaults=(("c", 0.02), ("approach", False), ("stuck_escape", False)),
         eval_positions=5,
+        eval_trials_per_position=6,
     ),
 }
 """Simulated twins of the paper's real-robot tasks (section 5, Table 6 texts), clipft's own scenes."""

@@ -2,9 +2,11 @@
 # Simulated twins of the paper's real-robot tasks (section 5, Tables 7-8): chair- and box-rearrangement,
 # the paper's protocol of 5 initial positions x 6 trials, 200 steps of 0.2 s (chair) and 50 of 1.0 s (box),
 # each task's own gains (c = 0.1, c = 0.02); the tiny model fine-tuned on 4,000 samples per twin.
-# --seed=1, --seed=2 draw other initial positions (the README reports those too).
+# 150 trials: the protocol five times, on the initial positions of seeds 0-4 (one 30-trial cell moves by
+# 0.3 on random moves alone); table.md gives each seed's 30 trials and the pooled rate with its interval.
+# --trials=30 runs the paper's protocol once.
 tasks: chair-rearrangement,box-rearrangement
-trials: 30
+trials: 150
 steps: 0
 seed: 0
 lockstep: 10

@@ -1,6 +1,7 @@
 """The simulated twins of the paper's real-robot tasks: scene physics, success rules, the controller's
 axes for a wheeled base, the Goal oracle closing the loop, and collection into a LeRobot dataset."""
 
+import json
 import math
 import os
 from pathlib import Path
@@ -202,3 +203,66 @@ def test_clipft_commands_keep_the_datasets_cache_copies_out_of_the_users_cache(t
     from clipft.cli import private_datasets_cache
 
     assert private_datasets_cache() is None and os.environ["HF_DATASETS_CACHE"] == str(user_cache)
+
+
+def test_a_longer_run_repeats_the_protocol_on_the_next_seeds_initial_positions_and_random_moves(tmp_path):
+    """--trials=60 at seed 0 is the 30-trial protocol at seed 0 and then at seed 1: same starts, same
+    random moves, so the same records; results give each set's success and a Wilson interval."""
+    from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.eval.evaluate import evaluate, trial_rngs, trial_variation
+
+    assert trial_variation(0, 30 + 7, BOX) == trial_variation(1, 7, BOX) != trial_variation(0, 7, BOX)
+    assert trial_rngs(0, BOX, "Goal", [37])[0].random() == trial_rngs(1, BOX, "Goal", [7])[0].random()
+    assert trial_variation(0, 37, PAPER_TASKS["window-close"]) == Variation.for_episode(0, 37)  # no sets there
+
+    def run(name, **changes):
+        suite = EvalConfig(
+            tasks="box-rearrangement",
+            scorers=[ScorerConfig(name="No signal", kind="none")],
+            output=str(tmp_path / name),
+            steps=20,
+            **changes,
+        )
+        results = evaluate(suite, progress_factory=lambda **_: _Silent())
+        records = [json.loads(line) for line in (tmp_path / name / "episodes.jsonl").read_text().splitlines()]
+        return results, {row["trial"]: row for row in records}
+
+    long, long_rows = run("long", trials=60, seed=0)
+    _, first = run("seed0", trials=30, seed=0)
+    _, second = run("seed1", trials=30, seed=1)
+    strip = ("trial", "distance")
+    for trial in range(30):
+        assert {k: v for k, v in long_rows[trial].items() if k not in strip} == {
+            k: v for k, v in first[trial].items() if k not in strip
+        }
+        assert {k: v for k, v in long_rows[30 + trial].items() if k not in strip} == {
+            k: v for k, v in second[trial].items() if k not in strip
+        }
+    entry = long["success"]["box-rearrangement"]["No signal"]
+    by_set = entry["success_any_by_set"]
+    assert list(by_set) == ["0", "1"]
+    assert by_set["0"] == np.mean([row["success_any"] for row in first.values()])
+    assert entry["success_any"] == pytest.approx((by_set["0"] + by_set["1"]) / 2)
+    low, high = entry["success_any_ci95"]
+    assert low <= entry["success_any"] <= high
+    table = (tmp_path / "long" / "table.md").read_text()
+    assert "per protocol set" in table and "| seed 0 | seed 1 |" in table
+    assert "MetaWorld's info" not in table  # no MetaWorld task in the suite
+
+
+class _Silent:
+    def update(self, _count):
+        pass
+
+    def close(self):
+        pass
+
+
+def test_wilson_interval_known_values():
+    from clipft.eval.evaluate import wilson_interval
+
+    assert wilson_interval(0, 30) == pytest.approx((0.0, 0.11351), abs=1e-5)  # z^2 / (n + z^2)
+    assert wilson_interval(30, 30) == pytest.approx((0.88649, 1.0), abs=1e-5)
+    assert wilson_interval(15, 30) == pytest.approx((0.33154, 0.66846), abs=1e-5)  # centre 0.5, half 0.16846
+    with pytest.raises(ValueError, match="trials"):
+        wilson_interval(0, 0)

@@ -43,7 +43,10 @@ class EvalConfig:
     tasks: str = "all"
     """Tasks: a short name, a comma list, or 'all' (the paper's six)."""
     trials: int = 100
-    """Trials per task and scorer; trial k uses variation k mod 50 of MT1(seed + floor(k / 50))."""
+    """Trials per task and scorer; trial k uses variation k mod 50 of MT1(seed + floor(k / 50)). A task with an
+    evaluation protocol (the rearrangement twins: 5 initial positions x 6 trials) repeats it: trial k is
+    trial k mod 30 of seed + floor(k / 30), its initial position and random moves, so 150 trials are the
+    protocol on the initial positions of seeds seed .. seed + 4 (table.md gives each one)."""
     steps: int = 0
     """Control steps per trial; 0: the task's episode length (1,000; 500 for windows)."""
     seed: int = 0

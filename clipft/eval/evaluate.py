@@ -31,9 +31,27 @@ EPISODES = "episodes.jsonl"
 WORKERS = ".workers"
 
 
+def protocol_set_size(task: TaskSpec | None) -> int:
+    """Trials in one protocol set of ``task`` (P positions x R trials each); 0 when it has no sets."""
+    if task is None or not task.eval_positions or not task.eval_trials_per_position:
+        return 0
+    return task.eval_positions * task.eval_trials_per_position
+
+
+def protocol_trial(seed: int, trial: int, task: TaskSpec | None = None) -> tuple[int, int]:
+    """(seed, trial) of the run that a trial repeats: trial k of a task with protocol sets of size S is
+    trial k mod S of seed + k // S, so ``--trials=150`` at seed 0 is exactly the five 30-trial runs at
+    seeds 0 .. 4, the same initial positions and random moves."""
+    size = protocol_set_size(task)
+    if not size:
+        return seed, trial
+    return seed + trial // size, trial % size
+
+
 def trial_variation(seed: int, trial: int, task: TaskSpec | None = None) -> Variation:
     """The task variation of a trial; a task with ``eval_positions`` P starts trial k from position k mod P
-    (the paper's real-robot protocol: 5 initial positions x 6 trials)."""
+    of its protocol set (the paper's real-robot protocol: 5 initial positions x 6 trials)."""
+    seed, trial = protocol_trial(seed, trial, task)
     if task is not None and task.eval_positions:
         return Variation.for_episode(seed, trial % task.eval_positions)
     return Variation.for_episode(seed, trial)
@@ -109,10 +127,16 @@ def plan_batches(cfg: EvalConfig, tasks: list[TaskSpec], done: dict) -> list[Tri
     return batches
 
 
-def trial_rngs(seed: int, task: str, scorer: str, trials) -> list[np.random.Generator]:
-    """One generator per trial: a trial's random moves do not depend on its batch, shard or worker."""
-    key = zlib.crc32(f"{task}/{scorer}".encode())
-    return [np.random.default_rng([seed, key, trial]) for trial in trials]
+def trial_rngs(seed: int, task: str | TaskSpec, scorer: str, trials) -> list[np.random.Generator]:
+    """One generator per trial: a trial's random moves do not depend on its batch, shard or worker
+    (nor on its protocol set's place in a longer run: ``protocol_trial``)."""
+    spec = task if isinstance(task, TaskSpec) else None
+    key = zlib.crc32(f"{spec.name if spec else task}/{scorer}".encode())
+    generators = []
+    for trial in trials:
+        run_seed, run_trial = protocol_trial(seed, trial, spec)
+        generators.append(np.random.default_rng([run_seed, key, run_trial]))
+    return generators
 
 
 def gif_path(output: Path, task: str, scorer: str) -> Path:
@@ -186,7 +210,7 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
             variations = [trial_variation(cfg.seed, trial, task) for trial in batch.trials]
             rngs = None
             if not scorer_configs[batch.scorer].deterministic:
-                rngs = trial_rngs(cfg.seed, batch.task, batch.scorer, batch.trials)
+                rngs = trial_rngs(cfg.seed, task, batch.scorer, batch.trials)
             records = run_policy_trials(scorers[batch.scorer], task, variations, steps, stop, cfg.substeps, rngs)
         else:
             if key not in scorers:
@@ -210,7 +234,7 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
                     steps,
                     task.success_distance,
                     column_controller(cfg, scorer_configs[batch.scorer], task),
-                    trial_rngs(cfg.seed, batch.task, batch.scorer, batch.trials),
+                    trial_rngs(cfg.seed, task, batch.scorer, batch.trials),
                     stop,
                     frames_of=gif_row,
                     frame_every=cfg.gif_every,
@@ -464,15 +488,35 @@ def summarise(cfg: EvalConfig, tasks: list[TaskSpec], episodes_path: Path) -> di
             rows = [row for row in records if row["task"] == task.name and row["scorer"] == scorer.name]
             if not rows:
                 continue
-            success.setdefault(task.name, {})[scorer.name] = {
+            entry = {
                 key: float(np.mean([row[key] for row in rows]))
                 for key in ("success_any", "success_final", "metaworld_success_any", "metaworld_success_final")
             } | {"trials": len(rows)}
+            entry["success_any_ci95"] = list(wilson_interval(sum(row["success_any"] for row in rows), len(rows)))
+            size = protocol_set_size(task)
+            if size and max(row["trial"] for row in rows) >= size:  # more than one protocol set
+                sets: dict[int, list[bool]] = {}
+                for row in rows:
+                    sets.setdefault(row["trial"] // size, []).append(row["success_any"])
+                entry["success_any_by_set"] = {
+                    str(cfg.seed + number): float(np.mean(values)) for number, values in sorted(sets.items())
+                }
+            success.setdefault(task.name, {})[scorer.name] = entry
     return {
         "success": success,
         "scorers": [scorer.name for scorer in cfg.scorers],
         "tasks": [task.name for task in tasks],
     }
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
+    """The 95% Wilson score interval of a success rate (sound at 0/n and n/n, unlike the normal one)."""
+    if trials <= 0:
+        raise ValueError("wilson_interval: trials must be >= 1")
+    rate = successes / trials
+    centre = (rate + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * np.sqrt(rate * (1 - rate) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    return float(max(0.0, centre - half)), float(min(1.0, centre + half))
 
 
 GAP_EDGES = (0.0, 0.005, 0.01, 0.02, 0.05, float("inf"))
@@ -553,15 +597,43 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
 
         return value
 
+    def with_interval(task, scorer):
+        entry = success.get(task, {}).get(scorer)
+        if not entry:
+            return "-"
+        low, high = entry["success_any_ci95"]
+        return f"{entry['success_any']:.2f} ({low:.2f}-{high:.2f})"
+
     parts = [
         "Success rate over the trials (paper rule: handle within the task's tolerance of its target, "
         "measured along the handle's motion). Trials per cell: "
         + ", ".join(sorted({str(entry["trials"]) for row in success.values() for entry in row.values()}))
-        + ".\n",
-        _markdown_table("Success at any step (as in Table 4)", names, scorers, cell("success_any")),
+        + "; in brackets the 95% Wilson interval.\n",
+        _markdown_table("Success at any step (as in Table 4)", names, scorers, with_interval),
         _markdown_table("Success at the last step", names, scorers, cell("success_final")),
-        _markdown_table("MetaWorld's info['success'], any step", names, scorers, cell("metaworld_success_any")),
     ]
+    if any(task.simulator == "metaworld" for task in tasks):
+        parts.append(
+            _markdown_table("MetaWorld's info['success'], any step", names, scorers, cell("metaworld_success_any"))
+        )
+    by_set = {
+        (task, scorer): entry["success_any_by_set"]
+        for task, row in success.items()
+        for scorer, entry in row.items()
+        if "success_any_by_set" in entry
+    }
+    if by_set:
+        seeds = sorted({seed for values in by_set.values() for seed in values}, key=int)
+        lines = [
+            "### Success at any step per protocol set (the initial positions of one seed)",
+            "",
+            "| Task | Scorer | " + " | ".join(f"seed {seed}" for seed in seeds) + " |",
+            "|---|---|" + "---|" * len(seeds),
+        ]
+        for (task, scorer), values in by_set.items():
+            cells = [f"{values[seed]:.2f}" if seed in values else "-" for seed in seeds]
+            lines.append(f"| {task} | {scorer} | " + " | ".join(cells) + " |")
+        parts.append("\n".join(lines) + "\n")
     if results.get("text_accuracy"):
         accuracy = results["text_accuracy"]
         clip_scorers = [scorer.name for scorer in cfg.scorers if scorer.kind == "clip"]
@@ -596,6 +668,8 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                 "scorer",
                 "trials",
                 "success_any",
+                "success_any_ci95_low",
+                "success_any_ci95_high",
                 "success_final",
                 "metaworld_success_any",
                 "metaworld_success_final",
@@ -609,6 +683,7 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                         scorer,
                         entry["trials"],
                         entry["success_any"],
+                        *entry["success_any_ci95"],
                         entry["success_final"],
                         entry["metaworld_success_any"],
                         entry["metaworld_success_final"],
