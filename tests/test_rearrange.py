@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import Progress
 
 from clipft.control.closed_loop import GoalScorer, NullScorer, run_trials
 from clipft.control.controller import ControllerConfig
@@ -223,7 +224,7 @@ def test_a_longer_run_repeats_the_protocol_on_the_next_seeds_initial_positions_a
             steps=20,
             **changes,
         )
-        results = evaluate(suite, progress_factory=lambda **_: _Silent())
+        results = evaluate(suite, progress_factory=Progress())
         records = [json.loads(line) for line in (tmp_path / name / "episodes.jsonl").read_text().splitlines()]
         return results, {row["trial"]: row for row in records}
 
@@ -248,14 +249,6 @@ def test_a_longer_run_repeats_the_protocol_on_the_next_seeds_initial_positions_a
     table = (tmp_path / "long" / "table.md").read_text()
     assert "per protocol set" in table and "| seed 0 | seed 1 |" in table
     assert "MetaWorld's info" not in table  # no MetaWorld task in the suite
-
-
-class _Silent:
-    def update(self, _count):
-        pass
-
-    def close(self):
-        pass
 
 
 def test_wilson_interval_known_values():

@@ -495,11 +495,11 @@ def summarise(cfg: EvalConfig, tasks: list[TaskSpec], episodes_path: Path) -> di
             entry["success_any_ci95"] = list(wilson_interval(sum(row["success_any"] for row in rows), len(rows)))
             size = protocol_set_size(task)
             if size and max(row["trial"] for row in rows) >= size:  # more than one protocol set
-                sets: dict[int, list[bool]] = {}
+                sets: dict[int, list[bool]] = {}  # by the seed whose protocol the set repeats
                 for row in rows:
-                    sets.setdefault(row["trial"] // size, []).append(row["success_any"])
+                    sets.setdefault(protocol_trial(cfg.seed, row["trial"], task)[0], []).append(row["success_any"])
                 entry["success_any_by_set"] = {
-                    str(cfg.seed + number): float(np.mean(values)) for number, values in sorted(sets.items())
+                    str(seed): float(np.mean(values)) for seed, values in sorted(sets.items())
                 }
             success.setdefault(task.name, {})[scorer.name] = entry
     return {
