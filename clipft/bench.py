@@ -314,7 +314,9 @@ def measure_eval(
         world.act(rng.uniform(-0.2, 0.2, (trials, 3)))
         world.observe()
     render_physics = trials * steps / (time.perf_counter() - start)
-    batch = normalise_images(preprocess_images(observation.images, scorer.image_size), scorer.mean, scorer.std)
+    batch = normalise_images(
+        preprocess_images(observation.images, scorer.image_size, scorer.crop), scorer.mean, scorer.std
+    )
     with torch.no_grad():
         scorer.model.encode_image(batch)  # warm-up
         start = time.perf_counter()

@@ -9,7 +9,7 @@ project's own small architectures are JSON files in ``clipft/model_configs`` reg
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 MODEL_CONFIG_DIR = Path(__file__).parent / "model_configs"
@@ -36,6 +36,11 @@ class ModelConfig:
     """Freeze the text tower (except its last ``text_unlocked_layers`` layers)."""
     text_unlocked_layers: int = 0
     """With lock_text: number of final text transformer layers left trainable."""
+    image_crop: list[int] = field(default_factory=list)
+    """[left, top, right, bottom]: the region of the camera image (in its pixels) the model sees,
+    cropped before the resize to the model's input (not the paper's: a crop to the workspace gives
+    the objects more of the model's pixels). Empty: the whole image, or the crop a clipft export
+    loaded through ``local-dir:`` was trained with (its clipft.json records it)."""
 
     def validate(self) -> None:
         register_model_configs()
@@ -51,6 +56,48 @@ class ModelConfig:
             )
         if self.image_unlocked_groups < 0 or self.text_unlocked_layers < 0:
             raise ModelError("model.image_unlocked_groups and model.text_unlocked_layers must be >= 0")
+        if self.image_crop:
+            check_crop(self.image_crop)
+
+
+def check_crop(crop, image_shape: tuple[int, int] | None = None) -> None:
+    """A crop is [left, top, right, bottom] with left < right and top < bottom, inside (height, width)."""
+    if len(crop) != 4 or not (0 <= crop[0] < crop[2] and 0 <= crop[1] < crop[3]):
+        raise ModelError(
+            f"model.image_crop {list(crop)} must be [left, top, right, bottom] pixels with left < right and "
+            "top < bottom (e.g. [56, 28, 224, 196]), or [] for the whole image"
+        )
+    if image_shape is not None and (crop[2] > image_shape[1] or crop[3] > image_shape[0]):
+        raise ModelError(
+            f"model.image_crop {list(crop)} reaches outside the {image_shape[1]}x{image_shape[0]} camera image"
+        )
+
+
+def image_crop_of(config: ModelConfig) -> list[int]:
+    """The crop the model's images get: the config's, else the one its ``local-dir:`` export recorded."""
+    import json
+
+    if config.image_crop:
+        return list(config.image_crop)
+    for source in (config.architecture, config.pretrained):
+        if source.startswith("local-dir:"):
+            info = Path(source[len("local-dir:") :]) / "clipft.json"
+            if info.is_file():
+                return list(json.loads(info.read_text()).get("image_crop", []))
+    return []
+
+
+def crop_and_resize(image, crop: list[int], size: int):
+    """A PIL image cropped to ``crop`` (if any), then resized to size x size with bicubic filtering:
+    the one preprocessing of camera images, shared by training, evaluation and control."""
+    from PIL import Image
+
+    if crop:
+        check_crop(crop, (image.height, image.width))
+        image = image.crop(tuple(crop))
+    if image.size != (size, size):
+        image = image.resize((size, size), Image.Resampling.BICUBIC)
+    return image
 
 
 _registered = False

@@ -146,3 +146,49 @@ def test_one_generator_per_trial_makes_random_moves_independent_of_the_batch():
     np.testing.assert_array_equal(alone[0], together[1])
     with pytest.raises(ValueError, match="one per trial"):
         first_moves(2, [np.random.default_rng(0)])
+
+
+def test_momentum_steps_along_the_bias_corrected_average_of_the_probes():
+    control = controller(approach=False, rmsprop=False, momentum=0.5)
+    zero = np.zeros((1, 3))
+    control.reset(zero, zero)
+    control.step(np.zeros(1), zero, zero)  # t = 1: random
+    first = np.array([[0.01, -0.01, 0.0]])
+    command = control.step(np.array([0.002]), first, zero)  # t = 2: dV = [0.2, -0.2, 0]
+    np.testing.assert_allclose(command[0], [0.2, -0.2, 0.0])  # one probe: the average is that probe
+    control.step(np.zeros(1), first, zero)  # t = 3: random (no move here)
+    second = first + np.array([[0.01, 0.01, 0.0]])
+    command = control.step(np.array([0.004]), second, zero)  # t = 4: dV = [0.4, 0.4, 0]
+    # m = 0.5 (0.5 dV1) + 0.5 dV2, bias-corrected by 1 - 0.5^2: (dV1 + 2 dV2) / 3
+    np.testing.assert_allclose(command[0], ([0.2, -0.2, 0.0] + 2 * np.array([0.4, 0.4, 0.0])) / 3)
+
+
+def test_momentum_zero_is_the_paper_step_and_one_is_rejected():
+    def commands(**changes):
+        control = controller(approach=False, **changes)
+        rng = np.random.default_rng(5)
+        control.reset(np.zeros((1, 3)), np.zeros((1, 3)))
+        out, robot = [], np.zeros((1, 3))
+        for _ in range(8):
+            command = control.step(1e-4 * rng.normal(size=1), robot, np.zeros((1, 3)))  # dV unclipped
+            robot = robot + 0.01 * command
+            out.append(command)
+        return np.array(out)
+
+    np.testing.assert_array_equal(commands(momentum=0.0), commands())
+    assert not np.allclose(commands(momentum=0.8), commands())
+    with pytest.raises(ValueError, match="momentum must be in"):
+        ControllerConfig(momentum=1.0).validate()
+
+
+def test_probe_counts_compare_the_signal_sign_with_the_true_progress():
+    from clipft.control.closed_loop import probe_counts
+
+    progress = np.array([0.01, 0.01, 0.01, 0.00005, -0.02])  # the 4th moved too little to count
+    agree, counted = probe_counts(np.array([0.1, -0.2, 0.0, 0.3, -0.1]), progress)
+    assert agree.tolist() == [True, False, False, False, True]
+    assert counted.tolist() == [True, True, False, False, True]  # a zero signal has no sign
+    per_axis = np.array([[0.1, -0.3, 0.0], [0.2, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [0.1, 0.1, 0.0]])
+    agree, counted = probe_counts(per_axis, progress)  # a per-axis signal counts by its sum
+    assert agree.tolist() == [False, True, False, False, False]
+    assert counted.tolist() == [True, True, False, False, True]

@@ -6,6 +6,7 @@ import json
 import os
 import signal
 
+import numpy as np
 import pytest
 from conftest import Progress
 
@@ -78,6 +79,17 @@ def test_eval_writes_every_output(tmp_path, heldout):
         <= set(row)
         for row in records
     )
+    for scorer in ("Goal", "tiny"):  # the closed-loop signal agreement pools the trials' random moves
+        by_bin = np.sum([row["probe_signal"] for row in records if row["scorer"] == scorer], axis=0)  # (bins, 2)
+        agree, counted = by_bin.sum(axis=0)
+        assert by_bin.shape == (5, 2) and np.all(by_bin[:, 0] <= by_bin[:, 1])
+        entry = results["success"]["window-close"][scorer]
+        if counted:
+            assert entry["probe_signal_agreement"] == pytest.approx(agree / counted)
+            assert entry["probe_moves"] == counted
+            assert [count for _, count in entry["probe_signal_by_distance"].values()] == by_bin[:, 1].tolist()
+        else:
+            assert "probe_signal_agreement" not in entry
     assert 0.0 <= results["text_accuracy"]["window-close"]["tiny"] <= 1.0
     bins = results["text_accuracy_by_gap"]["window-close"]["tiny"]
     assert sum(count for _, count in bins.values()) == 100, "every pair falls in one |y2 - y1| bin"

@@ -140,8 +140,14 @@ def test_goal_oracle_closes_the_loop_with_the_tasks_gains_and_no_signal_does_not
             records = run_trials(world, scorer, variations, task.episode_steps, task.success_distance, config, rngs)
         finally:
             world.close()
-        outcome[type(scorer).__name__] = records.success_any.mean()
-    assert outcome["GoalScorer"] == 1.0 and outcome["NullScorer"] <= 0.4
+        outcome[type(scorer).__name__] = records
+    goal, null = outcome["GoalScorer"], outcome["NullScorer"]
+    assert goal.success_any.mean() == 1.0 and null.success_any.mean() <= 0.4
+    # the oracle's signal has the sign of the true progress on its random moves (the box: the same
+    # distance; the chair's success distance is to the table's edge, its oracle's to the centre)
+    assert goal.probe_count.sum() >= 5
+    assert goal.probe_agree.sum() / goal.probe_count.sum() >= (1.0 if task is BOX else 0.7)
+    assert null.probe_count.sum() == 0  # no signal: nothing to agree or disagree
 
 
 def test_collect_writes_a_lerobot_dataset_of_both_directions(tmp_path):

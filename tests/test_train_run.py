@@ -60,6 +60,7 @@ def test_smoke_train_writes_metrics_checkpoints_and_export(datasets, tmp_path):
         and len([line for line in lines if "accuracy/" in line]) == 2
     )
     assert (tmp_path / "run" / "config.yaml").read_text().startswith("# Repeat: clipft train")
+    assert '"image_crop": []' in (result.export / "clipft.json").read_text()  # the whole image
     for name in (
         "open_clip_config.json",
         "open_clip_model.safetensors",
@@ -189,3 +190,42 @@ def test_evaluating_an_export_records_the_tables_in_its_model_card(datasets, tmp
     suite.output, suite.record_in_model_card = str(tmp_path / "scratch"), False
     assert "model_cards" not in evaluate(suite, progress_factory=Progress())
     assert "scratch" not in (result.export / "README.md").read_text()
+
+
+def test_a_cropped_run_records_its_crop_and_the_scorer_sees_what_training_saw(datasets, tmp_path):
+    import glob
+    import io
+    import json
+
+    import numpy as np
+    import pandas as pd
+    from PIL import Image
+
+    from clipft.control.clip_scorer import ClipScorer, preprocess_images
+    from clipft.models import crop_and_resize
+    from clipft.train.data import _decode
+
+    crop = [8, 4, 56, 60]  # of the 64-px camera images
+    model = ModelConfig(architecture="clipft-tiny-p16-112", image_crop=crop)
+    result = train(smoke_config(datasets, tmp_path / "run", model=model), progress_factory=Progress())
+    assert json.loads((result.export / "clipft.json").read_text())["image_crop"] == crop
+    assert f"cropped to [left, top, right, bottom] = {crop}" in (result.export / "README.md").read_text()
+    # loaded back through local-dir: the scorer applies the recorded crop without being told
+    scorer = ClipScorer(
+        ModelConfig(architecture="clipft-tiny-p16-112", pretrained=f"local-dir:{result.export}"), "open", "close"
+    )
+    assert scorer.crop == crop
+    parquet = sorted(glob.glob(f"{datasets[0]}/data/*/*.parquet"))[0]
+    png = pd.read_parquet(parquet, columns=["observation.image"])["observation.image"].iloc[3]["bytes"]
+    camera = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+    trained_on = _decode(png, 112, crop)  # (3, 112, 112): what the run trained on
+    np.testing.assert_array_equal(preprocess_images(camera[None], 112, crop)[0].numpy(), trained_on)
+    full = _decode(png, 112)
+    assert not np.array_equal(full, trained_on)
+    torch.testing.assert_close(
+        scorer.encode(camera[None]), scorer.encode(trained_on.transpose(1, 2, 0)[None], prepared=True)
+    )
+    with pytest.raises(ModelError, match="reaches outside the 64x64"):
+        crop_and_resize(Image.fromarray(camera), [0, 0, 80, 64], 112)
+    with pytest.raises(ModelError, match="left < right"):
+        ModelConfig(image_crop=[5, 0, 5, 10]).validate()

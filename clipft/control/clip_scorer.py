@@ -12,18 +12,18 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from clipft.models import ModelConfig, load_model
+from clipft.models import ModelConfig, crop_and_resize, image_crop_of, load_model
 from clipft.train.loss import similarity_difference
 from clipft.train.trainer import image_statistics, normalise_images
 
 
-def preprocess_images(images: np.ndarray, size: int) -> torch.Tensor:
-    """(K, H, W, 3) uint8 -> (K, 3, size, size) uint8, resized as the training data was."""
+def preprocess_images(images: np.ndarray, size: int, crop: list[int] | None = None) -> torch.Tensor:
+    """(K, H, W, 3) uint8 -> (K, 3, size, size) uint8, cropped and resized as the training data was."""
     from PIL import Image
 
-    if images.shape[1:3] == (size, size):
+    if images.shape[1:3] == (size, size) and not crop:
         return torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))
-    resized = [np.asarray(Image.fromarray(image).resize((size, size), Image.Resampling.BICUBIC)) for image in images]
+    resized = [np.asarray(crop_and_resize(Image.fromarray(image), crop or [], size)) for image in images]
     return torch.from_numpy(np.stack(resized).transpose(0, 3, 1, 2).copy())
 
 
@@ -41,13 +41,20 @@ class ClipScorer:
         self.device = device
         self.name = name or model_config.pretrained or model_config.architecture
         self.mean, self.std = image_statistics(self.model)
+        self.crop = image_crop_of(model_config)
         with torch.no_grad():
             self.text_features = self.model.encode_text(tokenizer([t1, t2]).to(device)).float().cpu()
         self._before: torch.Tensor | None = None
 
     @torch.no_grad()
-    def encode(self, images: np.ndarray) -> torch.Tensor:
-        batch = normalise_images(preprocess_images(images, self.image_size), self.mean, self.std).to(self.device)
+    def encode(self, images: np.ndarray, prepared: bool = False) -> torch.Tensor:
+        """Image features of (K, H, W, 3) uint8 camera images; ``prepared``: already cropped and
+        resized to the model's input (frames from ``load_task_frames`` with this scorer's crop)."""
+        if prepared:
+            pixels = torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))
+        else:
+            pixels = preprocess_images(images, self.image_size, self.crop)
+        batch = normalise_images(pixels, self.mean, self.std).to(self.device)
         return self.model.encode_image(batch).float().cpu()
 
     def reset(self, observation) -> None:

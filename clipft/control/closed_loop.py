@@ -67,6 +67,28 @@ class TrialRecords:
     metaworld_success_final: np.ndarray
     frames: list[np.ndarray] | None = None
     """Camera images of the ``frames_of`` trial, when asked for."""
+    probe_agree: np.ndarray | None = None
+    """(K, bins) random moves whose signal had the sign of the true change of distance (see
+    ``probe_counts``), by the distance to the goal before the move (``PROBE_DISTANCE_EDGES``)."""
+    probe_count: np.ndarray | None = None
+    """(K, bins) random moves that changed the distance (by more than ``PROBE_MIN_PROGRESS``) and got a
+    nonzero signal: the moves the controller's gradient is estimated from."""
+
+
+PROBE_MIN_PROGRESS = 1e-4
+"""A random move counts in the signal agreement when it changed the distance by more than this (m)."""
+PROBE_DISTANCE_EDGES = (0.0, 0.05, 0.1, 0.2, 0.5, float("inf"))
+"""Bins (m) of the distance to the goal before a random move, for the signal agreement by distance."""
+PROBE_DISTANCE_LABELS = ("< 5 cm", "5-10 cm", "10-20 cm", "20-50 cm", ">= 50 cm")
+
+
+def probe_counts(signal: np.ndarray, progress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(agreeing, counted) per trial for one scored move: the signal (K,) or per axis (K, 3; summed)
+    against the true progress (K,), the decrease of the distance to the goal."""
+    signal = np.asarray(signal, dtype=np.float64)
+    total = signal.sum(axis=1) if signal.ndim == 2 else signal
+    counted = (np.abs(progress) > PROBE_MIN_PROGRESS) & (total != 0)
+    return counted & (np.sign(total) == np.sign(progress)), counted
 
 
 def run_trials(
@@ -93,10 +115,21 @@ def run_trials(
     distances = [observation.success_distance]
     metaworld_any = np.zeros(world.trials, dtype=bool)
     frames = [world.snapshot(frames_of)] if frames_of is not None else None
+    agree = np.zeros((world.trials, len(PROBE_DISTANCE_LABELS)), dtype=np.int64)
+    count = np.zeros_like(agree)
+    rows = np.arange(world.trials)
+    before = observation.success_distance
     for step in range(1, steps + 1):
         if stop:
             return None
-        command = controller.step(scorer.signal(observation), observation.robot, observation.object)
+        signal = scorer.signal(observation)
+        if controller.last_move_random:  # this signal scores the random move just made
+            right, counted = probe_counts(signal, before - observation.success_distance)
+            bins = np.searchsorted(PROBE_DISTANCE_EDGES[1:-1], before, side="right")
+            agree[rows, bins] += right
+            count[rows, bins] += counted
+        before = observation.success_distance
+        command = controller.step(signal, observation.robot, observation.object)
         world.act(command)
         observation = world.observe()
         distances.append(observation.success_distance)
@@ -111,4 +144,6 @@ def run_trials(
         metaworld_success_any=metaworld_any,
         metaworld_success_final=observation.metaworld_success,
         frames=frames,
+        probe_agree=agree,
+        probe_count=count,
     )

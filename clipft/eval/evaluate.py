@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from clipft.collect.config import ConfigError
-from clipft.control.closed_loop import GoalScorer, NullScorer, run_trials
+from clipft.control.closed_loop import PROBE_DISTANCE_LABELS, GoalScorer, NullScorer, run_trials
 from clipft.eval.config import EvalConfig, ScorerConfig
 from clipft.interrupt import StopRequest
 from clipft.sim.metaworld_scene import Variation
@@ -471,6 +471,12 @@ def _episode_record(task: TaskSpec, scorer: str, trial: int, seed: int, steps: i
         "final_distance": float(distance[-1]),
         "first_success_step": int(reached[0]) if len(reached) else None,
     }
+    if records.probe_count is not None:
+        # [agreeing, counted] random moves per bin of the distance before the move (PROBE_DISTANCE_LABELS)
+        record["probe_signal"] = [
+            [int(agree), int(count)]
+            for agree, count in zip(records.probe_agree[row], records.probe_count[row], strict=True)
+        ]
     if trial == 0:
         record["distance"] = [round(float(value), 5) for value in distance]  # the example trial of the plots
     return record
@@ -500,6 +506,16 @@ def summarise(cfg: EvalConfig, tasks: list[TaskSpec], episodes_path: Path) -> di
                     sets.setdefault(protocol_trial(cfg.seed, row["trial"], task)[0], []).append(row["success_any"])
                 entry["success_any_by_set"] = {
                     str(seed): float(np.mean(values)) for seed, values in sorted(sets.items())
+                }
+            probes = [row["probe_signal"] for row in rows if "probe_signal" in row]
+            by_bin = np.sum(probes, axis=0) if probes else np.zeros((len(PROBE_DISTANCE_LABELS), 2), dtype=int)
+            agree, counted = by_bin.sum(axis=0)
+            if counted:  # a scorer with a signal, on moves that changed the distance
+                entry["probe_signal_agreement"] = float(agree / counted)
+                entry["probe_moves"] = int(counted)
+                entry["probe_signal_by_distance"] = {
+                    label: [float(a / n) if n else None, int(n)]
+                    for label, (a, n) in zip(PROBE_DISTANCE_LABELS, by_bin, strict=True)
                 }
             success.setdefault(task.name, {})[scorer.name] = entry
     return {
@@ -550,7 +566,9 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
         for task in tasks:
             scorer = build_scorer(scorer_config, task, loaded)
             try:
-                frames = load_task_frames(cfg.text_accuracy_datasets, scorer.image_size, [task.name])[0]
+                frames = load_task_frames(cfg.text_accuracy_datasets, scorer.image_size, [task.name], crop=scorer.crop)[
+                    0
+                ]
             except ConfigError:
                 continue  # no held-out data for this task
             generator = torch.Generator().manual_seed(cfg.seed)
@@ -559,7 +577,7 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
             features = torch.zeros(len(frames), scorer.text_features.shape[1])
             images = frames.images[used].permute(0, 2, 3, 1).numpy()
             features[used] = torch.cat(
-                [scorer.encode(images[start : start + 256]) for start in range(0, len(images), 256)]
+                [scorer.encode(images[start : start + 256], prepared=True) for start in range(0, len(images), 256)]
             )
             y1, y2 = frames.y[first], frames.y[second]
             correct = pair_correct(features[first], features[second], scorer.text_features, y1, y2)
@@ -634,6 +652,38 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
             cells = [f"{values[seed]:.2f}" if seed in values else "-" for seed in seeds]
             lines.append(f"| {task} | {scorer} | " + " | ".join(cells) + " |")
         parts.append("\n".join(lines) + "\n")
+    if any("probe_signal_agreement" in entry for row in success.values() for entry in row.values()):
+
+        def agreement(task, scorer):
+            entry = success.get(task, {}).get(scorer) or {}
+            if "probe_signal_agreement" not in entry:
+                return "-"
+            return f"{entry['probe_signal_agreement']:.2f} ({entry['probe_moves']})"
+
+        parts.append(
+            _markdown_table(
+                "Closed-loop signal: share of the random moves whose signal had the sign of the true change of "
+                "distance (moves in brackets; 0.5 is a coin)",
+                names,
+                scorers,
+                agreement,
+            )
+        )
+        lines = [
+            "### Closed-loop signal agreement by the distance to the goal before the move (agreement, moves)",
+            "",
+            "| Task | Scorer | " + " | ".join(PROBE_DISTANCE_LABELS) + " |",
+            "|---|---|" + "---|" * len(PROBE_DISTANCE_LABELS),
+        ]
+        for task, row in success.items():
+            for scorer, entry in row.items():
+                if "probe_signal_by_distance" in entry:
+                    cells = [
+                        f"{value:.2f} ({count})" if value is not None else f"- ({count})"
+                        for value, count in entry["probe_signal_by_distance"].values()
+                    ]
+                    lines.append(f"| {task} | {scorer} | " + " | ".join(cells) + " |")
+        parts.append("\n".join(lines) + "\n")
     if results.get("text_accuracy"):
         accuracy = results["text_accuracy"]
         clip_scorers = [scorer.name for scorer in cfg.scorers if scorer.kind == "clip"]
@@ -673,6 +723,7 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                 "success_final",
                 "metaworld_success_any",
                 "metaworld_success_final",
+                "probe_signal_agreement",
             ]
         )
         for task, row in success.items():
@@ -687,6 +738,7 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                         entry["success_final"],
                         entry["metaworld_success_any"],
                         entry["metaworld_success_final"],
+                        entry.get("probe_signal_agreement", ""),
                     ]
                 )
     plot_results(output, tasks, results, episodes_path)

@@ -60,19 +60,24 @@ def resolve_dataset_root(source: str) -> Path:
     return Path(dataset.root)
 
 
-def _decode(png: bytes, size: int) -> np.ndarray:
+def _decode(png: bytes, size: int, crop: list[int] | None = None) -> np.ndarray:
     from PIL import Image
 
-    image = Image.open(io.BytesIO(png)).convert("RGB")
-    if image.size != (size, size):
-        image = image.resize((size, size), Image.Resampling.BICUBIC)
+    from clipft.models import crop_and_resize
+
+    image = crop_and_resize(Image.open(io.BytesIO(png)).convert("RGB"), crop or [], size)
     return np.asarray(image).transpose(2, 0, 1)
 
 
 def load_task_frames(
-    sources: list[str], image_size: int, only_tasks: list[str] | None = None, frame_stride: int = 1
+    sources: list[str],
+    image_size: int,
+    only_tasks: list[str] | None = None,
+    frame_stride: int = 1,
+    crop: list[int] | None = None,
 ) -> list[TaskFrames]:
-    """Load the frames of the given datasets, grouped by task, resized to ``image_size``.
+    """Load the frames of the given datasets, grouped by task, resized to ``image_size`` (first
+    cropped to ``crop``, [left, top, right, bottom], when one is given: ``ModelConfig.image_crop``).
 
     ``frame_stride`` k keeps every k-th stored frame (all episodes stay: less memory, the same
     variety). Images are decoded straight into one preallocated array per task.
@@ -116,7 +121,7 @@ def load_task_frames(
             keep = range(0, table.num_rows, frame_stride)
             cells = table.column(IMAGE_KEY).to_pylist()
             for row in keep:
-                images[filled] = _decode(cells[row]["bytes"], image_size)
+                images[filled] = _decode(cells[row]["bytes"], image_size, crop)
                 filled += 1
             values = table.column("y").to_pylist()
             y += [float(np.asarray(values[row]).reshape(-1)[0]) for row in keep]

@@ -35,7 +35,7 @@ def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[
     import safetensors.torch
     from open_clip.push_to_hf_hub import save_config_for_hf
 
-    from clipft.models import describe_source
+    from clipft.models import describe_source, image_crop_of
     from clipft.train.trainer import METRICS, metrics_to_csv
 
     export = run / "export"
@@ -52,6 +52,9 @@ def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[
         "tasks": [{"name": task.name, "t1": task.t1, "t2": task.t2} for task in tasks],
         "held_out_text_accuracy": accuracy,
         "initialisation": describe_source(cfg.model),
+        # [left, top, right, bottom] of the camera image the model was trained on ([] the whole image);
+        # clipft's scorer applies it before the resize when this folder is loaded through local-dir:
+        "image_crop": image_crop_of(cfg.model),
         "steps": cfg.steps,
     }
     (staging / "clipft.json").write_text(json.dumps(info, indent=2) + "\n")
@@ -70,7 +73,7 @@ def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[
 def render_model_card(
     cfg, model_config: dict, tasks, accuracy: dict[str, float], parameters: int, export: Path, evaluation: str = ""
 ) -> str:
-    from clipft.models import describe_source
+    from clipft.models import describe_source, image_crop_of
 
     vision = model_config.get("vision_cfg", {})
     image_size = vision.get("image_size", "?")
@@ -85,6 +88,11 @@ def render_model_card(
         initialisation=describe_source(cfg.model),
         parameters=f"{parameters / 1e6:.1f}M",
         image_size=image_size,
+        image_crop=(
+            f"the camera image cropped to [left, top, right, bottom] = {crop} first"
+            if (crop := image_crop_of(cfg.model))
+            else "the whole camera image"
+        ),
         steps=cfg.steps,
         pairs_per_step=cfg.pairs_per_step,
         learning_rate=cfg.learning_rate,

@@ -313,13 +313,15 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     from accelerate import Accelerator
     from tqdm import tqdm
 
-    from clipft.models import load_model
+    from clipft.models import image_crop_of, load_model
 
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(_seed(cfg.seed, "init"))
     model, model_config, image_size, tokenizer = load_model(cfg.model)
-    frames = load_task_frames(cfg.data.datasets, image_size, cfg.data.tasks or None, cfg.data.frame_stride)
+    frames = load_task_frames(
+        cfg.data.datasets, image_size, cfg.data.tasks or None, cfg.data.frame_stride, image_crop_of(cfg.model)
+    )
     unknown_flips = sorted(set(cfg.data.augment_flip_tasks) - {task.name for task in frames})
     if unknown_flips:
         raise ConfigError(
