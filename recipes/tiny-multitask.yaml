@@ -1,10 +1,12 @@
 # Run: clipft collect datasets/metaworld-6task.yaml --workers 2 && clipft train recipes/tiny-multitask.yaml
-# clipft's ~8M-parameter ViT from scratch on the six MetaWorld tasks; sized for a 2-core CPU (under an hour:
-# 4,000 steps on one thread took 51 min with the frames' decoding, beside other jobs, on 2026-12-14).
+# clipft's ~8M-parameter ViT from scratch on the six MetaWorld tasks; sized for a 2-core CPU (4,000 steps on
+# one thread: 51 min with the frames' decoding on 2026-12-14, 67 min on 2026-12-15 beside two other jobs).
+# The 224-px corner4 images are cropped to the region that holds every task's handle, then resized to 112 px.
 output: outputs/runs/tiny-multitask
 model:
   architecture: clipft-tiny-p16-112
   pretrained: ""
+  image_crop: [56, 28, 224, 196]
 data:
   datasets:
   - outputs/datasets/metaworld-6task/drawer-close
