@@ -222,9 +222,7 @@ def test_a_cropped_run_records_its_crop_and_the_scorer_sees_what_training_saw(da
     np.testing.assert_array_equal(preprocess_images(camera[None], 112, crop)[0].numpy(), trained_on)
     full = _decode(png, 112)
     assert not np.array_equal(full, trained_on)
-    torch.testing.assert_close(
-        scorer.encode(camera[None]), scorer.encode(trained_on.transpose(1, 2, 0)[None], prepared=True)
-    )
+    torch.testing.assert_close(scorer.encode(camera[None]), scorer.encode_pixels(torch.from_numpy(trained_on[None])))
     with pytest.raises(ModelError, match="reaches outside the 64x64"):
         crop_and_resize(Image.fromarray(camera), [0, 0, 80, 64], 112)
     with pytest.raises(ModelError, match="left < right"):

@@ -46,14 +46,14 @@ class ClipScorer:
             self.text_features = self.model.encode_text(tokenizer([t1, t2]).to(device)).float().cpu()
         self._before: torch.Tensor | None = None
 
+    def encode(self, images: np.ndarray) -> torch.Tensor:
+        """Image features of (K, H, W, 3) uint8 camera images (cropped and resized here)."""
+        return self.encode_pixels(preprocess_images(images, self.image_size, self.crop))
+
     @torch.no_grad()
-    def encode(self, images: np.ndarray, prepared: bool = False) -> torch.Tensor:
-        """Image features of (K, H, W, 3) uint8 camera images; ``prepared``: already cropped and
-        resized to the model's input (frames from ``load_task_frames`` with this scorer's crop)."""
-        if prepared:
-            pixels = torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))
-        else:
-            pixels = preprocess_images(images, self.image_size, self.crop)
+    def encode_pixels(self, pixels: torch.Tensor) -> torch.Tensor:
+        """Image features of (K, 3, S, S) uint8 model inputs, already cropped and resized (frames
+        from ``load_task_frames`` with this scorer's crop)."""
         batch = normalise_images(pixels, self.mean, self.std).to(self.device)
         return self.model.encode_image(batch).float().cpu()
 

@@ -118,17 +118,16 @@ def run_trials(
     agree = np.zeros((world.trials, len(PROBE_DISTANCE_LABELS)), dtype=np.int64)
     count = np.zeros_like(agree)
     rows = np.arange(world.trials)
-    before = observation.success_distance
     for step in range(1, steps + 1):
         if stop:
             return None
         signal = scorer.signal(observation)
         if controller.last_move_random:  # this signal scores the random move just made
-            right, counted = probe_counts(signal, before - observation.success_distance)
+            before, after = distances[-2], distances[-1]
+            right, counted = probe_counts(signal, before - after)
             bins = np.searchsorted(PROBE_DISTANCE_EDGES[1:-1], before, side="right")
             agree[rows, bins] += right
             count[rows, bins] += counted
-        before = observation.success_distance
         command = controller.step(signal, observation.robot, observation.object)
         world.act(command)
         observation = world.observe()

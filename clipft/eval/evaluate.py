@@ -566,18 +566,18 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
         for task in tasks:
             scorer = build_scorer(scorer_config, task, loaded)
             try:
-                frames = load_task_frames(cfg.text_accuracy_datasets, scorer.image_size, [task.name], crop=scorer.crop)[
-                    0
-                ]
+                (frames,) = load_task_frames(
+                    cfg.text_accuracy_datasets, scorer.image_size, [task.name], crop=scorer.crop
+                )
             except ConfigError:
                 continue  # no held-out data for this task
             generator = torch.Generator().manual_seed(cfg.seed)
             _, first, second = sample_pairs([frames], cfg.text_accuracy_pairs, generator)
             used = torch.unique(torch.cat([first, second]))
             features = torch.zeros(len(frames), scorer.text_features.shape[1])
-            images = frames.images[used].permute(0, 2, 3, 1).numpy()
+            pixels = frames.images[used]
             features[used] = torch.cat(
-                [scorer.encode(images[start : start + 256], prepared=True) for start in range(0, len(images), 256)]
+                [scorer.encode_pixels(pixels[start : start + 256]) for start in range(0, len(pixels), 256)]
             )
             y1, y2 = frames.y[first], frames.y[second]
             correct = pair_correct(features[first], features[second], scorer.text_features, y1, y2)
@@ -593,6 +593,11 @@ def _gap_rows(by_gap: dict) -> dict:
         for scorer, bins in scorers.items():
             rows.setdefault(scorer, {})[task] = bins
     return rows
+
+
+def _bin_cells(bins: dict) -> list[str]:
+    """Table cells "value (count)" of {label: [value or None, count]} bins."""
+    return [f"{value:.2f} ({count})" if value is not None else f"- ({count})" for value, count in bins.values()]
 
 
 def _markdown_table(title: str, tasks: list[str], scorers: list[str], value) -> str:
@@ -678,10 +683,7 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
         for task, row in success.items():
             for scorer, entry in row.items():
                 if "probe_signal_by_distance" in entry:
-                    cells = [
-                        f"{value:.2f} ({count})" if value is not None else f"- ({count})"
-                        for value, count in entry["probe_signal_by_distance"].values()
-                    ]
+                    cells = _bin_cells(entry["probe_signal_by_distance"])
                     lines.append(f"| {task} | {scorer} | " + " | ".join(cells) + " |")
         parts.append("\n".join(lines) + "\n")
     if results.get("text_accuracy"):
@@ -703,10 +705,7 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
             "|---|" + "---|" * len(GAP_LABELS),
         ]
         for task, bins in rows.items():
-            cells = [
-                f"{value:.2f} ({count})" if value is not None else f"- ({count})" for value, count in bins.values()
-            ]
-            lines.append(f"| {task} | " + " | ".join(cells) + " |")
+            lines.append(f"| {task} | " + " | ".join(_bin_cells(bins)) + " |")
         parts.append("\n".join(lines) + "\n")
     (output / "table.md").write_text("\n".join(parts))
     (output / "results.json").write_text(json.dumps(results, indent=2) + "\n")
