@@ -7,7 +7,12 @@ from clipft.models import ModelConfig, ModelError, load_model
 
 
 def test_tiny_architectures_are_registered_with_open_clip():
-    for name, size in (("clipft-tiny-p16-112", 112), ("clipft-tiny-p32-224", 224), ("clipft-tiny-p16-224", 224)):
+    for name, size in (
+        ("clipft-tiny-p16-112", 112),
+        ("clipft-tiny-p32-224", 224),
+        ("clipft-tiny-p16-224", 224),
+        ("clipft-tiny-p16-160", 160),
+    ):
         model, config, image_size, tokenizer = load_model(ModelConfig(architecture=name))
         parameters = sum(parameter.numel() for parameter in model.parameters())
         assert 7e6 < parameters < 10e6 and image_size == size and config["embed_dim"] == 128

@@ -170,6 +170,42 @@ def test_collect_writes_a_lerobot_dataset_of_both_directions(tmp_path):
     assert dataset.num_frames == 60 and tuple(dataset[0]["observation.image"].shape) == (3, 64, 64)
 
 
+def test_the_box_camera_sees_the_whole_workspace_and_over_the_arms_base():
+    """Every corner of the red box anywhere in the workspace projects inside corner4's image, and
+    the line of sight to the box's lowest front edge passes above the arm's base (the first view,
+    (0, -0.22, 0.50) m, looked at the workspace's front row through the base)."""
+    from clipft.sim.rearrange import BOX_HALF, BOX_WORKSPACE
+
+    scene = scene_of(BOX, image_size=64)
+    try:
+        scene.reset(Variation(0, 0))
+        camera = scene.data.cam("corner4")
+        position, axes = camera.xpos.copy(), camera.xmat.reshape(3, 3)  # columns: camera x, y, z in the world
+        half_height = math.tan(math.radians(float(scene.model.cam("corner4").fovy[0])) / 2)
+        base = scene.model.body("arm_base").id
+        base_top = max(
+            scene.model.geom_pos[g][2] + scene.model.geom_size[g][1]
+            for g in range(scene.model.ngeom)
+            if scene.model.geom_bodyid[g] == base
+        )
+        base_radius = max(
+            scene.model.geom_size[g][0] for g in range(scene.model.ngeom) if scene.model.geom_bodyid[g] == base
+        )
+    finally:
+        scene.close()
+    (x0, x1), (y0, y1) = BOX_WORKSPACE
+    for x in (x0 - BOX_HALF, x1 + BOX_HALF):
+        for y in (y0 - BOX_HALF, y1 + BOX_HALF):
+            for z in (0.0, 2 * BOX_HALF):
+                local = axes.T @ (np.array([x, y, z]) - position)
+                assert local[2] < 0  # in front of the camera, which looks along its -z
+                u, v = local[0] / -local[2], local[1] / -local[2]
+                assert abs(u) < 0.95 * half_height and abs(v) < 0.95 * half_height, (x, y, z)
+    edge = np.array([0.0, y0 - BOX_HALF, 0.0])  # the lowest front edge of a box at the front row, behind the base
+    t = (0.0 - position[1]) / (edge[1] - position[1])  # where the sight line crosses the base's axis plane y = 0
+    assert abs(position[0]) < base_radius and position[2] + t * (edge[2] - position[2]) > base_top
+
+
 def test_a_camera_the_scene_lacks_is_an_error_naming_its_cameras():
     with pytest.raises(ValueError, match="corner4, topview"):
         scene_of(BOX, camera="gripperPOV")

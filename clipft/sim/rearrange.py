@@ -95,6 +95,10 @@ _CHAIR_XML = """
 </mujoco>
 """
 
+# The box scene's corner4 camera looks down at 63 degrees from behind the arm's base, over the
+# whole workspace with the reference markers. The first view, (0, -0.22, 0.50) at 50 degrees,
+# looked at the workspace's front row past the base; its models read far moves of the box with
+# the wrong sign more often (README, "Robots beyond MetaWorld").
 _BOX_XML = """
 <mujoco model="box-rearrangement">
   <visual><global offwidth="640" offheight="640"/><quality offsamples="0"/></visual>
@@ -114,7 +118,7 @@ _BOX_XML = """
       <geom type="cylinder" pos="0 0 0.045" size="0.018 0.02" rgba="0.25 0.25 0.28 1"/>
       <geom type="capsule" fromto="0 0 0.065 0 0 0.17" size="0.012" rgba="0.92 0.92 0.94 1"/>
     </body>
-    <camera name="corner4" pos="0 -0.22 0.5" xyaxes="1 0 0 0 0.76 0.65"/>
+    <camera name="corner4" pos="0 -0.13 0.69" xyaxes="1 0 0 0 0.894 0.447"/>
     <camera name="topview" pos="0 0.22 0.75" xyaxes="1 0 0 0 1 0"/>
   </worldbody>
 </mujoco>
