@@ -182,15 +182,9 @@ def test_the_box_camera_sees_the_whole_workspace_and_over_the_arms_base():
         camera = scene.data.cam("corner4")
         position, axes = camera.xpos.copy(), camera.xmat.reshape(3, 3)  # columns: camera x, y, z in the world
         half_height = math.tan(math.radians(float(scene.model.cam("corner4").fovy[0])) / 2)
-        base = scene.model.body("arm_base").id
-        base_top = max(
-            scene.model.geom_pos[g][2] + scene.model.geom_size[g][1]
-            for g in range(scene.model.ngeom)
-            if scene.model.geom_bodyid[g] == base
-        )
-        base_radius = max(
-            scene.model.geom_size[g][0] for g in range(scene.model.ngeom) if scene.model.geom_bodyid[g] == base
-        )
+        base = scene.model.geom_bodyid == scene.model.body("arm_base").id  # the base's cylinders
+        base_top = float(np.max(scene.model.geom_pos[base, 2] + scene.model.geom_size[base, 1]))
+        base_radius = float(np.max(scene.model.geom_size[base, 0]))
     finally:
         scene.close()
     (x0, x1), (y0, y1) = BOX_WORKSPACE
