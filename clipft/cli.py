@@ -432,6 +432,13 @@ def main(argv: list[str] | None = None) -> int:
     except _user_errors() as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # outside a step loop (loading, setup) or a second Ctrl-C: a message, not a traceback
+        print(
+            f"clipft {command}: interrupted (inside a run, one Ctrl-C stops it at its next safe point)",
+            file=sys.stderr,
+        )
+        return 130
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:

@@ -99,6 +99,18 @@ def test_cli_errors_exit_2_and_write_nothing(tmp_path, capsys):
     assert "collect" in capsys.readouterr().out
 
 
+def test_ctrl_c_outside_a_run_loop_is_a_message_and_exit_130(monkeypatch, capsys):
+    import clipft.cli
+
+    def interrupted(argv):
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(clipft.cli.COMMANDS, "train", interrupted)
+    assert main(["train", "recipes/smoke.yaml"]) == 130
+    error = capsys.readouterr().err
+    assert "clipft train: interrupted" in error and "Traceback" not in error
+
+
 def test_help_does_not_import_torch_or_mujoco():
     code = "import sys; from clipft.cli import main; main(['--help']); print(sorted(m for m in ('torch', 'mujoco', 'lerobot', 'metaworld') if m in sys.modules))"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO)

@@ -185,3 +185,18 @@ def test_near_pairs_are_close_frames_of_one_episode():
     a = sample_pairs([task], 50, torch.Generator().manual_seed(4))
     b = sample_pairs([task], 50, torch.Generator().manual_seed(4), near_fraction=0.0)
     assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_task_weights_set_each_tasks_share_of_the_pairs():
+    tasks = [frames([0] * 5 + [1] * 5), frames([0] * 5 + [1] * 5), frames([0] * 5 + [1] * 5)]
+    weights = torch.tensor([1.0, 3.0, 0.5], dtype=torch.float64)
+    task_index, first, second = sample_pairs(tasks, 9000, torch.Generator().manual_seed(5), task_weights=weights)
+    shares = torch.bincount(task_index, minlength=3).double() / 9000
+    torch.testing.assert_close(shares, weights / weights.sum(), atol=0.02, rtol=0)
+    assert bool((first != second).all())
+    # equal weights draw every task alike, as the paper's loop over the tasks
+    task_index, _, _ = sample_pairs(tasks, 9000, torch.Generator().manual_seed(6), task_weights=torch.ones(3))
+    assert float((torch.bincount(task_index, minlength=3) / 9000 - 1 / 3).abs().max()) < 0.02
+    for bad in (torch.tensor([1.0, 0.0, 1.0]), torch.ones(2)):
+        with pytest.raises(ValueError, match="one positive weight per task"):
+            sample_pairs(tasks, 10, torch.Generator().manual_seed(7), task_weights=bad)

@@ -126,6 +126,8 @@ def test_bad_inputs_fail_before_training(datasets, tmp_path):
         ({"model": ModelConfig(pretrained=str(tmp_path / "none.pt"))}, ModelError, "neither a checkpoint file"),
         ({"data": DataConfig(datasets=list(datasets), tasks=["door-open"])}, ConfigError, "door-open"),
         ({"data": DataConfig(datasets=list(datasets), augment_flip_tasks=["box-rearr"])}, ConfigError, "box-rearr"),
+        ({"data": DataConfig(datasets=list(datasets), task_weights={"window-shut": 2.0})}, ConfigError, "window-shut"),
+        ({"data": DataConfig(datasets=list(datasets), task_weights={"drawer-open": 0.0})}, ConfigError, "> 0"),
     ]
     for changes, error, message in cases:
         output = tmp_path / f"run-{message.split()[0]}"

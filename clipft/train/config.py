@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -28,6 +29,10 @@ class DataConfig:
     frame_stride: int = 1
     """Keep every k-th stored frame of the datasets (1: all). Saves memory at large image sizes;
     every episode (variation) stays."""
+    task_weights: dict[str, float] = field(default_factory=dict)
+    """Relative weight of a task when a pair's task is drawn (short names; a task not named weighs 1),
+    e.g. {window-close: 1.5, window-open: 1.5}. Not the paper's, which loops over the tasks
+    alike; empty: every task equally often."""
     near_pairs: float = 0.0
     """Share of the training pairs drawn as two frames of one episode at most near_window samples
     apart (not the paper's, which draws any two frames of a task): the one-motion differences
@@ -58,6 +63,9 @@ class DataConfig:
             raise ConfigError(f"data.validation_pairs must be >= 1, got {self.validation_pairs}")
         if self.frame_stride < 1:
             raise ConfigError(f"data.frame_stride must be >= 1, got {self.frame_stride}")
+        bad_weights = {name: w for name, w in self.task_weights.items() if not (w > 0 and math.isfinite(w))}
+        if bad_weights:
+            raise ConfigError(f"data.task_weights must be finite and > 0, got {bad_weights}")
         if not 0 <= self.near_pairs <= 1 or self.near_window < 1:
             raise ConfigError(
                 f"data.near_pairs must be in [0, 1] and data.near_window >= 1, got {self.near_pairs} and {self.near_window}"

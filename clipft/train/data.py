@@ -167,16 +167,22 @@ def sample_pairs(
     margin: float = 0.0,
     near_fraction: float = 0.0,
     near_window: int = 4,
+    task_weights: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Draw ``count`` pairs: (task index, first frame index, second frame index) tensors.
 
-    Tasks are drawn uniformly (the paper loops over tasks), then two distinct frames of that
-    task; pairs with |y2 - y1| < margin are redrawn. With ``near_fraction`` > 0, that share
+    Tasks are drawn uniformly (the paper loops over tasks), or in proportion to
+    ``task_weights`` (one per task) where given, then two distinct frames of that task; pairs with |y2 - y1| < margin are redrawn. With ``near_fraction`` > 0, that share
     of the pairs (on average) are instead two frames of one episode at most ``near_window``
     samples apart (the small, one-motion differences the controller scores); frames are in
     episode order, as loaded.
     """
-    task_index = torch.randint(len(tasks), (count,), generator=generator)
+    if task_weights is None:
+        task_index = torch.randint(len(tasks), (count,), generator=generator)
+    else:
+        if task_weights.shape != (len(tasks),) or not bool((task_weights > 0).all()):
+            raise ValueError(f"task_weights must hold one positive weight per task ({len(tasks)}), got {task_weights}")
+        task_index = torch.multinomial(task_weights.double(), count, replacement=True, generator=generator)
     near = (
         torch.rand(count, generator=generator) < near_fraction
         if near_fraction > 0

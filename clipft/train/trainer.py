@@ -191,11 +191,13 @@ def draw_batch(
     near_fraction: float = 0.0,
     near_window: int = 4,
     flip_tasks: torch.Tensor | None = None,
+    task_weights: torch.Tensor | None = None,
 ) -> PairBatch:
     """Sample ``count`` pairs and gather their images and labels from the in-memory frames.
 
-    ``flip_tasks`` (bool, one per task) marks the tasks whose pairs may be mirrored left-right."""
-    task_index, first, second = sample_pairs(tasks, count, generator, margin, near_fraction, near_window)
+    ``flip_tasks`` (bool, one per task) marks the tasks whose pairs may be mirrored left-right;
+    ``task_weights`` (one per task) makes a task's share of the pairs proportional to its weight."""
+    task_index, first, second = sample_pairs(tasks, count, generator, margin, near_fraction, near_window, task_weights)
     images = torch.empty((2 * count, *tasks[0].images.shape[1:]), dtype=torch.uint8)
     y1 = torch.empty(count, dtype=torch.float64)
     y2 = torch.empty(count, dtype=torch.float64)
@@ -333,6 +335,17 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
         if cfg.data.augment_flip_tasks
         else None
     )
+    unknown_weights = sorted(set(cfg.data.task_weights) - {task.name for task in frames})
+    if unknown_weights:
+        raise ConfigError(
+            f"data.task_weights names {', '.join(unknown_weights)}, but the datasets hold "
+            f"{', '.join(task.name for task in frames)}"
+        )
+    task_weights = (
+        torch.tensor([cfg.data.task_weights.get(task.name, 1.0) for task in frames], dtype=torch.float64)
+        if cfg.data.task_weights
+        else None
+    )
     split_generator = torch.Generator().manual_seed(_seed(cfg.seed, "split"))
     splits = [split_by_episode(task, cfg.data.validation_fraction, split_generator) for task in frames]
     del frames  # the split parts are copies: free the whole before training
@@ -393,6 +406,7 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
                     cfg.data.near_pairs,
                     cfg.data.near_window,
                     flip_tasks,
+                    task_weights,
                 )
                 with accelerator.accumulate(encoder), accelerator.autocast():
                     loss, scale = pair_loss(encoder, pairs, tokens, text_rows, device, cfg.data.in_batch_negatives)
