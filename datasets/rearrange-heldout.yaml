@@ -1,8 +1,8 @@
 # Run: clipft collect datasets/rearrange-heldout.yaml
 # Held-out data of the rearrangement twins (another seed, the behaviour of datasets/rearrange.yaml) for text
-# accuracy (paper Table 8) in eval/rearrange-sim.yaml.
+# accuracy (paper Table 8: 2,000 trials on 2,000 images per task) in eval/rearrange-sim.yaml; about 1 min on one core.
 task: chair-rearrangement,box-rearrangement
-samples: 400
+samples: 2000
 output: outputs/datasets/rearrange-heldout
 threshold: 0.001
 image_size: 224
