@@ -172,10 +172,11 @@ def sample_pairs(
     """Draw ``count`` pairs: (task index, first frame index, second frame index) tensors.
 
     Tasks are drawn uniformly (the paper loops over tasks), or in proportion to
-    ``task_weights`` (one per task) where given, then two distinct frames of that task; pairs with |y2 - y1| < margin are redrawn. With ``near_fraction`` > 0, that share
-    of the pairs (on average) are instead two frames of one episode at most ``near_window``
-    samples apart (the small, one-motion differences the controller scores); frames are in
-    episode order, as loaded.
+    ``task_weights`` (one per task) where given, then two distinct frames of that task; pairs
+    with |y2 - y1| < margin are redrawn. With ``near_fraction`` > 0, that share of the pairs
+    (on average) are instead two frames of one episode at most ``near_window`` samples apart
+    (the small, one-motion differences the controller scores); frames are in episode order, as
+    loaded.
     """
     if task_weights is None:
         task_index = torch.randint(len(tasks), (count,), generator=generator)
