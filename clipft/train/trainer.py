@@ -179,6 +179,15 @@ def augment_pairs(
     return out
 
 
+def _check_task_names(option: str, names, frames: list[TaskFrames]) -> None:
+    """A ConfigError if ``option`` names a task the datasets do not hold."""
+    unknown = sorted(set(names) - {task.name for task in frames})
+    if unknown:
+        raise ConfigError(
+            f"{option} names {', '.join(unknown)}, but the datasets hold {', '.join(task.name for task in frames)}"
+        )
+
+
 def draw_batch(
     tasks: list[TaskFrames],
     count: int,
@@ -324,23 +333,13 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     frames = load_task_frames(
         cfg.data.datasets, image_size, cfg.data.tasks or None, cfg.data.frame_stride, image_crop_of(cfg.model)
     )
-    unknown_flips = sorted(set(cfg.data.augment_flip_tasks) - {task.name for task in frames})
-    if unknown_flips:
-        raise ConfigError(
-            f"data.augment_flip_tasks names {', '.join(unknown_flips)}, but the datasets hold "
-            f"{', '.join(task.name for task in frames)}"
-        )
+    _check_task_names("data.augment_flip_tasks", cfg.data.augment_flip_tasks, frames)
     flip_tasks = (
         torch.tensor([task.name in cfg.data.augment_flip_tasks for task in frames])
         if cfg.data.augment_flip_tasks
         else None
     )
-    unknown_weights = sorted(set(cfg.data.task_weights) - {task.name for task in frames})
-    if unknown_weights:
-        raise ConfigError(
-            f"data.task_weights names {', '.join(unknown_weights)}, but the datasets hold "
-            f"{', '.join(task.name for task in frames)}"
-        )
+    _check_task_names("data.task_weights", cfg.data.task_weights, frames)
     task_weights = (
         torch.tensor([cfg.data.task_weights.get(task.name, 1.0) for task in frames], dtype=torch.float64)
         if cfg.data.task_weights
