@@ -201,12 +201,14 @@ def _synthetic_tasks(count: int, frames: int, image_size: int, seed: int = 0):
     ]
 
 
-def measure_train(architecture: str, pairs: int, steps: int, warmup: int = 1) -> dict:
+def measure_train(architecture: str, pairs: int, steps: int, warmup: int = 1, group_size: int = 0) -> dict:
     """Pairs/s of the trainer's step beside the model-only forward+backward rate, in one process.
 
     Model only: a fixed, pre-normalised batch on the device, forward + loss + backward +
     optimizer step. Full: the same plus drawing the pairs and gathering and normalising their
-    images from in-memory uint8 frames (the trainer's ``draw_batch``), every step.
+    images from in-memory uint8 frames (the trainer's ``draw_batch``), every step. With
+    ``group_size`` (``data.group_size``) the 2 x ``pairs`` frames are frame groups and the
+    figures count the pairs inside them.
     """
     import torch
 
@@ -228,22 +230,28 @@ def measure_train(architecture: str, pairs: int, steps: int, warmup: int = 1) ->
         optimizer.step()
         optimizer.zero_grad()
 
-    fixed = draw_batch(tasks, pairs, generator, 0.0, mean, std)
+    def draw():
+        return draw_batch(tasks, pairs, generator, 0.0, mean, std, group_size=group_size)
+
+    fixed = draw()
+    trained = len(fixed.y1)  # pairs a step trains on: ``pairs``, or pairs x (group_size - 1) with frame groups
     for _ in range(warmup):
         step(fixed)
     start = time.perf_counter()
     for _ in range(steps):
         step(fixed)
-    model_only = pairs * steps / (time.perf_counter() - start)
+    model_only = trained * steps / (time.perf_counter() - start)
     start = time.perf_counter()
     for _ in range(steps):
-        step(draw_batch(tasks, pairs, generator, 0.0, mean, std))
-    full = pairs * steps / (time.perf_counter() - start)
+        step(draw())
+    elapsed = time.perf_counter() - start
     return {
         "architecture": architecture,
-        "pairs_per_step": pairs,
+        "pairs_per_step": trained,
+        "group_size": group_size,
         "model_only_pairs_per_s": model_only,
-        "pairs_per_s": full,
+        "pairs_per_s": trained * steps / elapsed,
+        "steps_per_s": steps / elapsed,
     }
 
 
@@ -256,6 +264,11 @@ def bench_train_main(argv: list[str]) -> int:
     parser.add_argument(
         "--steps", type=int, default=0, help="timed steps per measurement (0: 20 for tiny models, 3 otherwise)"
     )
+    parser.add_argument(
+        "--group-sizes",
+        default="0,8",
+        help="comma list of data.group_size values to measure (0: independent pairs, the paper's sampling)",
+    )
     parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     import torch
@@ -264,15 +277,22 @@ def bench_train_main(argv: list[str]) -> int:
         f"clipft bench train: {args.pairs} pairs per step, {torch.get_num_threads()} torch threads, {os.cpu_count()} CPUs"
     )
     results = []
+    group_sizes = [int(value) for value in args.group_sizes.split(",")]
     for architecture in args.architectures.split(","):
         steps = args.steps or (20 if architecture.startswith("clipft-tiny") else 3)
-        result = measure_train(architecture, args.pairs, steps)
-        result["ratio"] = result["pairs_per_s"] / result["model_only_pairs_per_s"]
-        results.append(result)
-        print(
-            f"  {architecture:22s} model only {result['model_only_pairs_per_s']:7.1f} pairs/s   "
-            f"full step {result['pairs_per_s']:7.1f} pairs/s   ratio {result['ratio']:.2f} (target >= 0.9)"
-        )
+        for group_size in group_sizes:
+            if group_size and (2 * args.pairs) % group_size:
+                raise SystemExit(f"--group-sizes: {group_size} does not divide the {2 * args.pairs} frames of a step")
+            result = measure_train(architecture, args.pairs, steps, group_size=group_size)
+            result["ratio"] = result["pairs_per_s"] / result["model_only_pairs_per_s"]
+            results.append(result)
+            sampling = f"groups of {group_size}" if group_size else "pairs"
+            print(
+                f"  {architecture:22s} {sampling:12s} {result['pairs_per_step']:4d} pairs/step   "
+                f"model only {result['model_only_pairs_per_s']:7.1f} pairs/s   "
+                f"full step {result['pairs_per_s']:7.1f} pairs/s ({result['steps_per_s']:.2f} steps/s)   "
+                f"ratio {result['ratio']:.2f} (target >= 0.9)"
+            )
     if args.json:
         args.json.write_text(json.dumps(results, indent=2) + "\n")
     return 0
@@ -363,6 +383,11 @@ def bench_eval_main(argv: list[str]) -> int:
     )
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     parser.add_argument("--substeps", type=int, default=8, help="MetaWorld steps per control step (eval's default 8)")
+    parser.add_argument(
+        "--group-sizes",
+        default="0,8",
+        help="comma list of data.group_size values to measure (0: independent pairs, the paper's sampling)",
+    )
     parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     import torch

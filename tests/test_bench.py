@@ -10,6 +10,8 @@ from clipft.bench import RateProbe, measure_train
 def test_train_benchmark_reports_both_rates():
     result = measure_train("clipft-tiny-p16-112", pairs=4, steps=1, warmup=0)
     assert result["model_only_pairs_per_s"] > 0 and result["pairs_per_s"] > 0
+    grouped = measure_train("clipft-tiny-p16-112", pairs=4, steps=1, warmup=0, group_size=4)
+    assert grouped["pairs_per_step"] == 12 and grouped["pairs_per_s"] > 0  # 8 frames: 2 groups of 4, 6 pairs each
 
 
 def test_rate_probe_excludes_the_first_update():

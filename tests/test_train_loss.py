@@ -200,3 +200,46 @@ def test_task_weights_set_each_tasks_share_of_the_pairs():
     for bad in (torch.tensor([1.0, 0.0, 1.0]), torch.ones(2)):
         with pytest.raises(ValueError, match="one positive weight per task"):
             sample_pairs(tasks, 10, torch.Generator().manual_seed(7), task_weights=bad)
+
+
+def test_frame_groups_train_on_every_pair_inside_each_group():
+    from clipft.train.trainer import draw_batch
+
+    def task(offset, count=12):  # each frame's picture encodes its y, so pairs can be traced back to frames
+        y = [offset + index / 100 for index in range(count)]
+        images = torch.tensor([50 + int(round(100 * value)) for value in y], dtype=torch.uint8).view(-1, 1, 1, 1)
+        return TaskFrames(
+            "t",
+            "a",
+            "b",
+            images.expand(count, 3, 4, 4).clone(),
+            torch.tensor(y, dtype=torch.float64),
+            torch.zeros(count, dtype=torch.int64),
+        )
+
+    tasks = [task(0.0), task(1.0)]
+    mean, std = torch.zeros(3, 1, 1), torch.full((3, 1, 1), 1 / 255)  # normalised = the raw pixel values
+    batch = draw_batch(tasks, 8, torch.Generator().manual_seed(0), 0.0, mean, std, group_size=4)
+    assert batch.images.shape[0] == 16, "the same 2 x pairs_per_step frames are encoded as without groups"
+    assert len(batch.y1) == 4 * 6, "4 groups of 4 frames give 4 x 6 pairs"
+    pictures = (batch.images[:, 0, 0, 0].double().round() - 50) / 100
+    group = torch.arange(16) // 4
+    assert bool((group[batch.first] == group[batch.second]).all()), "a pair never spans two groups"
+    torch.testing.assert_close(pictures[batch.first], batch.y1, atol=1e-6, rtol=0)
+    torch.testing.assert_close(pictures[batch.second], batch.y2, atol=1e-6, rtol=0)
+    for number in range(4):
+        frames_y = pictures[group == number]
+        assert len(set(frames_y.tolist())) == 4, "a group's frames are distinct"
+        assert len(set(frames_y.floor().tolist())) == 1, "a group's frames are of one task"
+    assert bool((batch.task_index == batch.y1.floor().long()).all()), "each pair carries its group's task"
+    margin = draw_batch(tasks, 8, torch.Generator().manual_seed(0), 0.035, mean, std, group_size=4)
+    assert 0 < len(margin.y1) < 24 and bool(((margin.y2 - margin.y1).abs() >= 0.035).all())
+    with pytest.raises(Exception, match="fewer than data.group_size"):
+        draw_batch(tasks, 8, torch.Generator().manual_seed(0), 0.0, mean, std, group_size=16)
+    # augmentation: every frame of a group gets its group's brightness factor
+    bright = draw_batch(tasks, 8, torch.Generator().manual_seed(0), 0.0, mean, std, 0, 0.5, group_size=4)
+    factor = bright.images[:, 0, 0, 0] / batch.images[:, 0, 0, 0]
+    spread = [float(factor[group == number].max() - factor[group == number].min()) for number in range(4)]
+    assert max(spread) < 0.02 and float(factor.max() - factor.min()) > 0.05, (
+        "one factor per group, random across groups"
+    )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import shutil
 import signal
@@ -115,6 +117,18 @@ def test_in_batch_negatives_option_trains(datasets, tmp_path):
     assert result.complete and "in-batch negatives" in (result.export / "README.md").read_text()
 
 
+def test_frame_groups_option_trains_on_their_pairs(datasets, tmp_path):
+    config = smoke_config(datasets, tmp_path / "run")
+    config.data.group_size = 4  # 16 frames a step in 4 groups: 24 pairs instead of 8
+    result = train(config, progress_factory=Progress())
+    assert result.complete and set(result.accuracy) == {"drawer-open", "window-open"}
+    rows = [json.loads(line) for line in (result.run / "metrics.jsonl").read_text().splitlines()]
+    losses = [row["loss"] for row in rows if "loss" in row]
+    assert len(losses) == 6 and all(math.isfinite(loss) for loss in losses)
+    assert "group_size: 4" in (result.run / "config.yaml").read_text()
+    assert "24 (every pair inside 4 groups of 4 frames of one task)" in (result.export / "README.md").read_text()
+
+
 def test_bad_inputs_fail_before_training(datasets, tmp_path):
     stripped = tmp_path / "no-texts"
     shutil.copytree(datasets[0], stripped)
@@ -128,6 +142,9 @@ def test_bad_inputs_fail_before_training(datasets, tmp_path):
         ({"data": DataConfig(datasets=list(datasets), augment_flip_tasks=["box-rearr"])}, ConfigError, "box-rearr"),
         ({"data": DataConfig(datasets=list(datasets), task_weights={"window-shut": 2.0})}, ConfigError, "window-shut"),
         ({"data": DataConfig(datasets=list(datasets), task_weights={"drawer-open": 0.0})}, ConfigError, "> 0"),
+        ({"data": DataConfig(datasets=list(datasets), group_size=1)}, ConfigError, "0 \\(off\\) or >= 2"),
+        ({"data": DataConfig(datasets=list(datasets), group_size=3)}, ConfigError, "must divide the 16 frames"),
+        ({"data": DataConfig(datasets=list(datasets), group_size=4, near_pairs=0.5)}, ConfigError, "near_pairs"),
     ]
     for changes, error, message in cases:
         output = tmp_path / f"run-{message.split()[0]}"

@@ -39,6 +39,11 @@ class DataConfig:
     the controller scores in closed loop. 0: the paper's sampling only."""
     near_window: int = 4
     """Largest distance, in samples of one episode, between the two frames of a near pair."""
+    group_size: int = 0
+    """Train on frame groups instead of independent pairs (not the paper's sampling): a step still
+    encodes 2 x pairs_per_step frames, drawn as groups of this many distinct frames of one task,
+    and takes the paper's per-pair loss on all k(k-1)/2 pairs inside each group, so one forward
+    of the image encoder serves many more pairs. 0: the paper's independent pairs."""
     augment_shift: int = 0
     """Training augmentation (not the paper's): shift both images of a pair by the same random
     offset of up to this many pixels per axis (edge pixels repeat); 0 turns it off. The camera
@@ -69,6 +74,12 @@ class DataConfig:
         if not 0 <= self.near_pairs <= 1 or self.near_window < 1:
             raise ConfigError(
                 f"data.near_pairs must be in [0, 1] and data.near_window >= 1, got {self.near_pairs} and {self.near_window}"
+            )
+        if self.group_size == 1 or self.group_size < 0:
+            raise ConfigError(f"data.group_size must be 0 (off) or >= 2 frames, got {self.group_size}")
+        if self.group_size and self.near_pairs:
+            raise ConfigError(
+                "data.group_size draws its pairs inside frame groups; it does not combine with data.near_pairs, set one of them to 0"
             )
         if self.augment_shift < 0:
             raise ConfigError(f"data.augment_shift must be >= 0 pixels, got {self.augment_shift}")
@@ -139,6 +150,12 @@ class TrainConfig:
         if self.pairs_per_step % self.gradient_accumulation:
             raise ConfigError(
                 f"pairs_per_step ({self.pairs_per_step}) must be divisible by gradient_accumulation ({self.gradient_accumulation})"
+            )
+        frames = 2 * self.pairs_per_step // self.gradient_accumulation
+        if self.data.group_size and frames % self.data.group_size:
+            raise ConfigError(
+                f"data.group_size ({self.data.group_size}) must divide the {frames} frames a micro-step encodes "
+                f"(2 x pairs_per_step / gradient_accumulation)"
             )
         if self.learning_rate <= 0:
             raise ConfigError(f"learning_rate must be > 0, got {self.learning_rate}")

@@ -160,6 +160,15 @@ def split_by_episode(
     return task.subset(~mask), task.subset(mask)
 
 
+def _draw_tasks(tasks: int, count: int, generator: torch.Generator, weights: torch.Tensor | None) -> torch.Tensor:
+    """``count`` task indices: uniform, or in proportion to ``weights`` (one positive weight per task)."""
+    if weights is None:
+        return torch.randint(tasks, (count,), generator=generator)
+    if weights.shape != (tasks,) or not bool((weights > 0).all()):
+        raise ValueError(f"task_weights must hold one positive weight per task ({tasks}), got {weights}")
+    return torch.multinomial(weights.double(), count, replacement=True, generator=generator)
+
+
 def sample_pairs(
     tasks: list[TaskFrames],
     count: int,
@@ -178,12 +187,7 @@ def sample_pairs(
     (the small, one-motion differences the controller scores); frames are in episode order, as
     loaded.
     """
-    if task_weights is None:
-        task_index = torch.randint(len(tasks), (count,), generator=generator)
-    else:
-        if task_weights.shape != (len(tasks),) or not bool((task_weights > 0).all()):
-            raise ValueError(f"task_weights must hold one positive weight per task ({len(tasks)}), got {task_weights}")
-        task_index = torch.multinomial(task_weights.double(), count, replacement=True, generator=generator)
+    task_index = _draw_tasks(len(tasks), count, generator, task_weights)
     near = (
         torch.rand(count, generator=generator) < near_fraction
         if near_fraction > 0
@@ -218,3 +222,25 @@ def sample_pairs(
                     f"task {task.name}: could not draw pairs{kind} with |y2 - y1| >= data.pair_margin={margin}; lower it"
                 )
     return task_index, first, second
+
+
+def sample_groups(
+    tasks: list[TaskFrames],
+    groups: int,
+    size: int,
+    generator: torch.Generator,
+    task_weights: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Draw ``groups`` groups of ``size`` distinct frames of one task (option ``data.group_size``).
+
+    Returns (task index (G,), frame indices (G, size)). A group's task is drawn like a pair's
+    (uniformly, or by ``task_weights``); its frames uniformly from any episodes of that task.
+    """
+    task_index = _draw_tasks(len(tasks), groups, generator, task_weights)
+    frames = torch.empty((groups, size), dtype=torch.int64)
+    for row, number in enumerate(task_index.tolist()):
+        task = tasks[number]
+        if len(task) < size:
+            raise ConfigError(f"task {task.name}: {len(task)} training frames, fewer than data.group_size={size}")
+        frames[row] = torch.randperm(len(task), generator=generator)[:size]
+    return task_index, frames

@@ -81,6 +81,10 @@ def render_model_card(
     loss = "the paper's per-pair 2x2 feature-difference contrastive loss"
     if cfg.data.in_batch_negatives:
         loss = "feature differences against every prompt of the run (in-batch negatives, not the paper's loss)"
+    pairs = str(cfg.pairs_per_step)
+    if group := cfg.data.group_size:
+        pairs = f"{cfg.pairs_per_step * (group - 1)} (every pair inside {2 * cfg.pairs_per_step // group} groups of {group} frames of one task)"
+        loss += "; frame groups (`data.group_size`), not the paper's independent pairs"
     return _template().substitute(
         title=f"clipft {cfg.model.architecture.split(':')[-1].split('/')[-1]} fine-tuned on {len(tasks)} task(s)",
         export_path=str(export),
@@ -94,7 +98,7 @@ def render_model_card(
             else "the whole camera image"
         ),
         steps=cfg.steps,
-        pairs_per_step=cfg.pairs_per_step,
+        pairs_per_step=pairs,
         learning_rate=cfg.learning_rate,
         seed=cfg.seed,
         loss=loss,

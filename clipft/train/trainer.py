@@ -23,7 +23,7 @@ import torch
 from clipft.collect.config import ConfigError
 from clipft.interrupt import StopRequest
 from clipft.train.config import TrainConfig
-from clipft.train.data import TaskFrames, load_task_frames, sample_pairs, split_by_episode
+from clipft.train.data import TaskFrames, load_task_frames, sample_groups, sample_pairs, split_by_episode
 from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets, text_accuracy
 
 CHECKPOINTS = "checkpoints"
@@ -135,13 +135,19 @@ def evaluate_text_accuracy(
 
 @dataclass
 class PairBatch:
-    """One micro-batch: both images of every pair stacked (first images, then second images)."""
+    """One micro-batch: the frames to encode and, per pair, its labels and task.
+
+    Without ``first``/``second`` the images are both images of every pair stacked (first
+    images, then second images); with them (frame groups), pair i is images[first[i]], images[second[i]].
+    """
 
     images: torch.Tensor
-    """Normalised float (2B, 3, S, S)."""
+    """Normalised float (N, 3, S, S)."""
     y1: torch.Tensor
     y2: torch.Tensor
     task_index: torch.Tensor
+    first: torch.Tensor | None = None
+    second: torch.Tensor | None = None
 
 
 def augment_pairs(
@@ -150,32 +156,36 @@ def augment_pairs(
     shift: int,
     brightness: float,
     flippable: torch.Tensor | None = None,
+    group: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """The same random shift, brightness and mirroring for both images of each pair (uint8 (2B, 3, S, S) in and out).
 
-    Rows ``i`` and ``B + i`` are a pair. A shift moves the picture by (dy, dx) pixels, repeating
-    the edge pixels into the uncovered border; a brightness factor scales the pixel values;
-    pairs marked in ``flippable`` (bool (B,)) are mirrored left-right with probability 0.5.
+    Rows ``i`` and ``B + i`` are a pair; with ``group`` (the group number of every row, (N,)), all
+    rows of one group are alike instead (frame groups). A shift moves the picture by (dy, dx)
+    pixels, repeating the edge pixels into the uncovered border; a brightness factor scales the
+    pixel values; pairs (groups) marked in ``flippable`` (bool) are mirrored left-right with probability 0.5.
     """
-    count = len(images) // 2
+    if group is None:
+        count = len(images) // 2
+        group = torch.arange(count).repeat(2)
+    else:
+        count = int(group.max()) + 1
     out = images
     if flippable is not None and bool(flippable.any()):
         flip = flippable & (torch.rand(count, generator=generator) < 0.5)
-        rows = torch.cat([flip, flip]).nonzero().flatten()
+        rows = flip[group].nonzero().flatten()
         out = out.clone()
         out[rows] = out[rows].flip(-1)
     if shift > 0:
         size = images.shape[-1]
         padded = torch.nn.functional.pad(out.float(), (shift, shift, shift, shift), mode="replicate").to(torch.uint8)
-        offsets = torch.randint(0, 2 * shift + 1, (count, 2), generator=generator)
+        offsets = torch.randint(0, 2 * shift + 1, (count, 2), generator=generator)[group].tolist()
         out = torch.empty_like(images)
-        for row, (dy, dx) in enumerate(offsets.tolist()):
-            for index in (row, count + row):
-                out[index] = padded[index, :, dy : dy + size, dx : dx + size]
+        for index, (dy, dx) in enumerate(offsets):
+            out[index] = padded[index, :, dy : dy + size, dx : dx + size]
     if brightness > 0:
         factors = 1 + brightness * (2 * torch.rand(count, generator=generator) - 1)
-        factors = torch.cat([factors, factors]).view(-1, 1, 1, 1)
-        out = (out.float() * factors).round_().clamp_(0, 255).to(torch.uint8)
+        out = (out.float() * factors[group].view(-1, 1, 1, 1)).round_().clamp_(0, 255).to(torch.uint8)
     return out
 
 
@@ -201,11 +211,28 @@ def draw_batch(
     near_window: int = 4,
     flip_tasks: torch.Tensor | None = None,
     task_weights: torch.Tensor | None = None,
+    group_size: int = 0,
 ) -> PairBatch:
     """Sample ``count`` pairs and gather their images and labels from the in-memory frames.
 
     ``flip_tasks`` (bool, one per task) marks the tasks whose pairs may be mirrored left-right;
-    ``task_weights`` (one per task) makes a task's share of the pairs proportional to its weight."""
+    ``task_weights`` (one per task) makes a task's share of the pairs proportional to its weight.
+    With ``group_size`` k > 0 the batch is 2 x count frames in groups of k frames of one task,
+    and its pairs are all k(k-1)/2 pairs inside each group (option ``data.group_size``)."""
+    if group_size:
+        return _draw_groups(
+            tasks,
+            2 * count // group_size,
+            group_size,
+            generator,
+            margin,
+            mean,
+            std,
+            shift,
+            brightness,
+            flip_tasks,
+            task_weights,
+        )
     task_index, first, second = sample_pairs(tasks, count, generator, margin, near_fraction, near_window, task_weights)
     images = torch.empty((2 * count, *tasks[0].images.shape[1:]), dtype=torch.uint8)
     y1 = torch.empty(count, dtype=torch.float64)
@@ -219,6 +246,42 @@ def draw_batch(
     if shift or brightness or flippable is not None:
         images = augment_pairs(images, generator, shift, brightness, flippable)
     return PairBatch(normalise_images(images, mean, std), y1, y2, task_index)
+
+
+def _draw_groups(
+    tasks: list[TaskFrames],
+    groups: int,
+    size: int,
+    generator: torch.Generator,
+    margin: float,
+    mean,
+    std,
+    shift: int,
+    brightness: float,
+    flip_tasks: torch.Tensor | None,
+    task_weights: torch.Tensor | None,
+) -> PairBatch:
+    """``draw_batch`` for frame groups: every pair inside each group, those with |y2 - y1| < margin dropped."""
+    group_task, frames = sample_groups(tasks, groups, size, generator, task_weights)
+    images = torch.empty((groups * size, *tasks[0].images.shape[1:]), dtype=torch.uint8)
+    y = torch.empty(groups * size, dtype=torch.float64)
+    for row, number in enumerate(group_task.tolist()):
+        images[row * size : (row + 1) * size] = tasks[number].images[frames[row]]
+        y[row * size : (row + 1) * size] = tasks[number].y[frames[row]]
+    inside = torch.triu_indices(size, size, 1)  # (2, k(k-1)/2)
+    offsets = (torch.arange(groups) * size)[:, None]
+    first, second = (offsets + inside[0]).flatten(), (offsets + inside[1]).flatten()
+    task_index = group_task.repeat_interleave(inside.shape[1])
+    if margin > 0:
+        keep = (y[second] - y[first]).abs() >= margin
+        if not bool(keep.any()):
+            raise ConfigError(f"no pair of a batch's frame groups has |y2 - y1| >= data.pair_margin={margin}; lower it")
+        first, second, task_index = first[keep], second[keep], task_index[keep]
+    flippable = None if flip_tasks is None else flip_tasks[group_task]
+    if shift or brightness or flippable is not None:
+        group = torch.arange(groups).repeat_interleave(size)
+        images = augment_pairs(images, generator, shift, brightness, flippable, group)
+    return PairBatch(normalise_images(images, mean, std), y[first], y[second], task_index, first, second)
 
 
 class PairEncoder(torch.nn.Module):
@@ -242,7 +305,10 @@ def pair_loss(
     """Encode both images of every pair in one forward and the prompts once; return (loss, logit scale)."""
     count = len(pairs.y1)
     features, text_features, scale = encoder(pairs.images.to(device, non_blocking=True), tokens)
-    features1, features2 = features[:count], features[count:]
+    if pairs.first is None:
+        features1, features2 = features[:count], features[count:]
+    else:
+        features1, features2 = features[pairs.first.to(device)], features[pairs.second.to(device)]
     targets = pair_targets(pairs.y1, pairs.y2).to(device)
     pair_rows = text_rows[pairs.task_index.to(device)]
     if in_batch_negatives:
@@ -406,13 +472,14 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
                     cfg.data.near_window,
                     flip_tasks,
                     task_weights,
+                    cfg.data.group_size,
                 )
                 with accelerator.accumulate(encoder), accelerator.autocast():
                     loss, scale = pair_loss(encoder, pairs, tokens, text_rows, device, cfg.data.in_batch_negatives)
                     accelerator.backward(loss)
                     optimizer.step()  # a no-op until the last micro-step (accelerate's accumulation)
                     optimizer.zero_grad()
-                window_pairs += micro_pairs * accelerator.num_processes
+                window_pairs += len(pairs.y1) * accelerator.num_processes
             scheduler.step()
             with torch.no_grad():
                 unwrapped.logit_scale.clamp_(0, math.log(100))  # as CLIP
