@@ -383,11 +383,6 @@ def bench_eval_main(argv: list[str]) -> int:
     )
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     parser.add_argument("--substeps", type=int, default=8, help="MetaWorld steps per control step (eval's default 8)")
-    parser.add_argument(
-        "--group-sizes",
-        default="0,8",
-        help="comma list of data.group_size values to measure (0: independent pairs, the paper's sampling)",
-    )
     parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
     args = parser.parse_args(argv)
     import torch
