@@ -145,6 +145,11 @@ def test_bad_inputs_fail_before_training(datasets, tmp_path):
         ({"data": DataConfig(datasets=list(datasets), group_size=1)}, ConfigError, "0 \\(off\\) or >= 2"),
         ({"data": DataConfig(datasets=list(datasets), group_size=3)}, ConfigError, "must divide the 16 frames"),
         ({"data": DataConfig(datasets=list(datasets), group_size=4, near_pairs=0.5)}, ConfigError, "near_pairs"),
+        (
+            {"data": DataConfig(datasets=list(datasets), group_size=128), "pairs_per_step": 64},
+            ConfigError,
+            "fewer than data.group_size=128 training frames",
+        ),
     ]
     for changes, error, message in cases:
         output = tmp_path / f"run-{message.split()[0]}"

@@ -135,10 +135,10 @@ def evaluate_text_accuracy(
 
 @dataclass
 class PairBatch:
-    """One micro-batch: the frames to encode and, per pair, its labels and task.
+    """One micro-batch: the frames to encode and, per pair, its labels, task and images.
 
-    Without ``first``/``second`` the images are both images of every pair stacked (first
-    images, then second images); with them (frame groups), pair i is images[first[i]], images[second[i]].
+    Pair i is images[first[i]], images[second[i]]: for independent pairs the images are both
+    images of every pair stacked (first images, then second images), for frame groups the groups.
     """
 
     images: torch.Tensor
@@ -146,8 +146,8 @@ class PairBatch:
     y1: torch.Tensor
     y2: torch.Tensor
     task_index: torch.Tensor
-    first: torch.Tensor | None = None
-    second: torch.Tensor | None = None
+    first: torch.Tensor
+    second: torch.Tensor
 
 
 def augment_pairs(
@@ -245,7 +245,8 @@ def draw_batch(
     flippable = None if flip_tasks is None else flip_tasks[task_index]
     if shift or brightness or flippable is not None:
         images = augment_pairs(images, generator, shift, brightness, flippable)
-    return PairBatch(normalise_images(images, mean, std), y1, y2, task_index)
+    pair = torch.arange(count)
+    return PairBatch(normalise_images(images, mean, std), y1, y2, task_index, pair, count + pair)
 
 
 def _draw_groups(
@@ -303,12 +304,8 @@ def pair_loss(
     encoder, pairs: PairBatch, tokens: torch.Tensor, text_rows: torch.Tensor, device, in_batch_negatives: bool
 ):
     """Encode both images of every pair in one forward and the prompts once; return (loss, logit scale)."""
-    count = len(pairs.y1)
     features, text_features, scale = encoder(pairs.images.to(device, non_blocking=True), tokens)
-    if pairs.first is None:
-        features1, features2 = features[:count], features[count:]
-    else:
-        features1, features2 = features[pairs.first.to(device)], features[pairs.second.to(device)]
+    features1, features2 = features[pairs.first.to(device)], features[pairs.second.to(device)]
     targets = pair_targets(pairs.y1, pairs.y2).to(device)
     pair_rows = text_rows[pairs.task_index.to(device)]
     if in_batch_negatives:
@@ -416,9 +413,11 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     del frames  # the split parts are copies: free the whole before training
     train_tasks = [train_part for train_part, _ in splits]
     validation_tasks = [held_out for _, held_out in splits if held_out is not None]
+    needed = max(2, cfg.data.group_size)  # a pair, or a frame group of distinct frames
     for task in train_tasks:
-        if len(task) < 2:
-            raise ConfigError(f"task {task.name}: fewer than two training frames after the episode split")
+        if len(task) < needed:
+            what = "two" if needed == 2 else f"data.group_size={needed}"
+            raise ConfigError(f"task {task.name}: fewer than {what} training frames after the episode split")
     prompts = PromptTable(train_tasks, tokenizer)
     validation = validation_pairs(validation_tasks, cfg.data.validation_pairs, cfg.seed) if validation_tasks else {}
 
