@@ -53,8 +53,13 @@ class TaskSpec:
     An evaluation's trials fill sets one after the other, set s from the variations of seed + s, so
     ``--trials=150`` runs the protocol five times, on the initial positions of seeds seed .. seed + 4."""
 
-    def controller_overrides(self) -> dict[str, float | bool]:
-        return dict(self.controller_defaults)
+    follow_defaults: tuple[tuple[str, float | bool], ...] = ()
+    """The task's gains for clipft's follow controller (``ControllerConfig.follow``, not the paper's), used
+    in place of ``controller_defaults``' where a suite with follow on leaves the controller at its defaults."""
+
+    def controller_overrides(self, follow: bool = False) -> dict[str, float | bool]:
+        """The task's own gains: the paper's, or with ``follow`` those tuned for the follow controller."""
+        return dict(self.controller_defaults) | (dict(self.follow_defaults) if follow else {})
 
     def success_distance_of(self, handle_to_target: tuple[float, float, float]) -> float:
         """The paper's success distance: the norm of the offset along ``success_axes``."""
@@ -131,6 +136,10 @@ REARRANGE_TASKS: dict[str, TaskSpec] = {
         reverse_expert="clipft:RearrangeExpert",
         simulator="rearrange",
         controller_defaults=(("c", 0.02), ("approach", False), ("stuck_escape", False)),
+        # follow: 5-cm probes (the speed clamp: read better than 2-cm ones) and 3-cm gradient moves (alpha;
+        # with both 5 cm every move is a 5-cm diagonal and the reachable points form a lattice that can miss
+        # the 5-cm goal region); chosen on seeds 0-4 and confirmed on seeds 5-9 (README)
+        follow_defaults=(("c", 0.05), ("alpha", 0.03)),
         eval_positions=5,
         eval_trials_per_position=6,
     ),

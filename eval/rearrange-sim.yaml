@@ -4,7 +4,7 @@
 # each task's own gains (c = 0.1, c = 0.02); the tiny model fine-tuned on 4,000 samples per twin.
 # 150 trials: the protocol five times, on the initial positions of seeds 0-4 (one 30-trial cell moves by
 # 0.3 on random moves alone); table.md gives each seed's 30 trials and the pooled rate with its interval.
-# --trials=30 runs the paper's protocol once.
+# The last column drives the same model with clipft's follow controller. --trials=30 runs the paper's protocol once.
 tasks: chair-rearrangement,box-rearrangement
 trials: 150
 steps: 0
@@ -20,6 +20,14 @@ scorers:
   kind: none
 - name: tiny (finetune)
   kind: clip
+  model:
+    architecture: clipft-tiny-p32-224
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+# clipft's follow controller (not the paper's): a gradient move is repeated while its own signal says it
+# helped, with the box's follow gains (c = 0.05, alpha = 0.03; the chair keeps c = 0.1)
+- name: tiny (finetune, follow)
+  kind: clip
+  follow: true
   model:
     architecture: clipft-tiny-p32-224
     pretrained: local-dir:outputs/runs/tiny-rearrange/export

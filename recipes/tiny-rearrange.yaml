@@ -1,7 +1,9 @@
 # Run: clipft collect datasets/rearrange.yaml && clipft train recipes/tiny-rearrange.yaml
 # One tiny model for both rearrangement twins (section 5), from scratch on their 4,000 samples each: clipft's
-# tiny ViT at 224 px (32-px patches, the same 49 tokens as the 112-px model), a quarter of the pairs two frames
-# at most 2 samples apart in one episode (not the paper's: the one-move differences the controller scores).
+# tiny ViT at 224 px (32-px patches, the same 49 tokens as the 112-px model). A step's 128 frames are drawn as
+# 16 groups of 8 frames of one task and the loss is taken on all 28 pairs inside each group (448 pairs a step
+# for the encoder work of 64; not the paper's sampling, data.group_size=0 is). Until 2026-12-15 the recipe drew
+# independent pairs, a quarter of them near pairs (data.near_pairs=0.25, data.near_window=2; README).
 # About 25 minutes on one core of the 2-core machine.
 output: outputs/runs/tiny-rearrange
 model:
@@ -13,8 +15,7 @@ data:
   - outputs/datasets/rearrange/box-rearrangement
   validation_fraction: 0.1
   validation_pairs: 2000
-  near_pairs: 0.25
-  near_window: 2
+  group_size: 8
 steps: 1500
 pairs_per_step: 64
 learning_rate: 0.0005

@@ -163,18 +163,20 @@ def test_momentum_steps_along_the_bias_corrected_average_of_the_probes():
     np.testing.assert_allclose(command[0], ([0.2, -0.2, 0.0] + 2 * np.array([0.4, 0.4, 0.0])) / 3)
 
 
-def test_momentum_zero_is_the_paper_step_and_one_is_rejected():
-    def commands(**changes):
-        control = controller(approach=False, **changes)
-        rng = np.random.default_rng(5)
-        control.reset(np.zeros((1, 3)), np.zeros((1, 3)))
-        out, robot = [], np.zeros((1, 3))
-        for _ in range(8):
-            command = control.step(1e-4 * rng.normal(size=1), robot, np.zeros((1, 3)))  # dV unclipped
-            robot = robot + 0.01 * command
-            out.append(command)
-        return np.array(out)
+def commands(**changes) -> np.ndarray:
+    """Eight commands of one trial on a small random signal (dV unclipped), each move 1 cm per unit."""
+    control = controller(approach=False, **changes)
+    rng = np.random.default_rng(5)
+    control.reset(np.zeros((1, 3)), np.zeros((1, 3)))
+    out, robot = [], np.zeros((1, 3))
+    for _ in range(8):
+        command = control.step(1e-4 * rng.normal(size=1), robot, np.zeros((1, 3)))
+        robot = robot + 0.01 * command
+        out.append(command)
+    return np.array(out)
 
+
+def test_momentum_zero_is_the_paper_step_and_one_is_rejected():
     np.testing.assert_array_equal(commands(momentum=0.0), commands())
     assert not np.allclose(commands(momentum=0.8), commands())
     with pytest.raises(ValueError, match="momentum must be in"):
@@ -192,3 +194,62 @@ def test_probe_counts_compare_the_signal_sign_with_the_true_progress():
     agree, counted = probe_counts(per_axis, progress)  # a per-axis signal counts by its sum
     assert agree.tolist() == [False, True, False, False, False]
     assert counted.tolist() == [True, True, False, False, True]
+
+
+def test_follow_repeats_a_gradient_move_that_read_positive_and_probes_after_one_that_did_not():
+    config = ControllerConfig(approach=False, follow=True, c=0.02)
+    control = RandomizedController(config, trials=2, rng=[np.random.default_rng(1), np.random.default_rng(2)])
+    zero = np.zeros((2, 3))
+    control.reset(zero, zero)
+    probe = control.step(np.zeros(2), zero, zero)  # t = 1: random for both
+    assert control.last_move_random.tolist() == [True, True]
+    robot = zero + probe
+    gradient = control.step(np.array([0.01, 0.01]), robot, zero)  # t = 2: gradient for both
+    assert control.last_move_random.tolist() == [False, False] and not control.last_move_follow.any()
+    v_after_gradient = control.v.copy()
+    robot = robot + gradient
+    # t = 3: trial 0's gradient move read positive (repeat it), trial 1's negative (a random move)
+    command = control.step(np.array([0.2, -0.2]), robot, zero)
+    np.testing.assert_array_equal(command[0], gradient[0])
+    assert set(np.abs(command[1]).round(6)) == {0.02}
+    assert control.last_move_follow.tolist() == [True, False]
+    assert control.last_move_random.tolist() == [False, True]
+    np.testing.assert_array_equal(control.v, v_after_gradient)  # a repeat is no gradient estimate
+    robot = robot + command
+    # t = 4: trial 0 reads its repeat (negative: a random move now); trial 1 makes its gradient move
+    command = control.step(np.array([-0.1, 0.01]), robot, zero)
+    assert set(np.abs(command[0]).round(6)) == {0.02}
+    assert control.last_move_random.tolist() == [True, False]
+    assert (
+        control.v[0].tolist() == v_after_gradient[0].tolist() and control.v[1].tolist() != v_after_gradient[1].tolist()
+    )
+
+
+def test_follow_off_is_the_papers_alternation_and_follow_with_momentum_is_rejected():
+    paper = commands()
+    assert [set(np.abs(row).round(6).ravel()) == {0.2} for row in paper] == [True, False] * 4
+    np.testing.assert_array_equal(commands(follow=False), paper)
+    assert not np.allclose(commands(follow=True), paper)
+    for changes in ({"momentum": 0.5}, {"random_moves": False}):
+        with pytest.raises(ValueError, match="follow repeats gradient moves"):
+            ControllerConfig(follow=True, **changes).validate()
+
+
+def test_follow_reaches_the_goal_in_the_fake_world_and_fails_flipped():
+    def run(sign):  # each trial's smallest distance to its goal (success at any step) and its last
+        rng = np.random.default_rng(1)
+        world = FakeWorld(20, rng)
+        config = ControllerConfig(approach=False, stuck_escape=False, limits=[1.0, 1.0, 1.0], follow=True)
+        control = RandomizedController(config, 20, rng)
+        control.reset(world.robot, world.robot)
+        before = nearest = world.distance()
+        for _ in range(400):
+            now = world.distance()
+            nearest = np.minimum(nearest, now)
+            signal = sign * np.sign(before - now)
+            before = now
+            world.act(control.step(signal, world.robot, world.robot))
+        return nearest, world.distance()
+
+    assert np.all(run(+1.0)[0] < 0.02)
+    assert np.all(run(-1.0)[1] > 0.2)

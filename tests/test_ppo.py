@@ -196,7 +196,7 @@ def test_eval_has_a_ppo_column_on_the_same_trials(tmp_path, trained_policy):
             oracle["variation_index"],
         )
         assert mine["initial_distance"] == pytest.approx(oracle["initial_distance"])
-        assert set(mine) == set(oracle) - {"probe_signal"}  # a policy makes no random moves to score
+        assert set(mine) == set(oracle) - {"probe_signal", "gradient_signal"}  # a policy's moves are no controller's
     assert "| Task | Goal | PPO |" in (tmp_path / "run" / "table.md").read_text()
     task = resolve_tasks("window-close")[0]
     again = run_policy_trials(trained_policy, task, [trial_variation(0, trial) for trial in (0, 1)], 25)

@@ -148,6 +148,9 @@ def test_goal_oracle_closes_the_loop_with_the_tasks_gains_and_no_signal_does_not
     assert goal.probe_count.sum() >= 5
     assert goal.probe_agree.sum() / goal.probe_count.sum() >= (1.0 if task is BOX else 0.7)
     assert null.probe_count.sum() == 0  # no signal: nothing to agree or disagree
+    # the signals after gradient moves are counted apart from the probes' (the paper's controller ignores them)
+    assert goal.gradient_count.sum() >= 5 and null.gradient_count.sum() == 0
+    assert goal.gradient_agree.sum() / goal.gradient_count.sum() >= (1.0 if task is BOX else 0.7)
 
 
 def test_collect_writes_a_lerobot_dataset_of_both_directions(tmp_path):
@@ -285,6 +288,50 @@ def test_a_longer_run_repeats_the_protocol_on_the_next_seeds_initial_positions_a
     table = (tmp_path / "long" / "table.md").read_text()
     assert "per protocol set" in table and "| seed 0 | seed 1 |" in table
     assert "MetaWorld's info" not in table  # no MetaWorld task in the suite
+
+
+def test_a_follow_column_takes_the_tasks_follow_gains_where_the_suite_left_the_defaults():
+    from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.eval.evaluate import column_controller
+
+    paper, follow = ScorerConfig(name="paper", kind="none"), ScorerConfig(name="follow", kind="none", follow=True)
+    box = column_controller(EvalConfig(), follow, BOX)
+    assert (box.follow, box.c, box.alpha) == (True, 0.05, 0.03)
+    assert (column_controller(EvalConfig(), paper, BOX).c, column_controller(EvalConfig(), paper, BOX).alpha) == (
+        0.02,
+        1.0,
+    )
+    chair = column_controller(EvalConfig(), follow, CHAIR)  # no follow gains of its own: the paper's
+    assert (chair.follow, chair.c, chair.alpha) == (True, 0.1, 1.0)
+    suite = EvalConfig(controller=ControllerConfig(follow=True, c=0.03))  # a suite's own gain is kept
+    assert (column_controller(suite, paper, BOX).c, column_controller(suite, paper, BOX).alpha) == (0.03, 0.03)
+    off = ScorerConfig(name="off", kind="none", follow=False)  # a column can switch a suite's follow off
+    assert (column_controller(EvalConfig(controller=ControllerConfig(follow=True)), off, BOX).c) == 0.02
+
+
+def test_follow_repeats_gradient_moves_in_the_closed_loop_and_the_results_score_their_signal(tmp_path):
+    from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.eval.evaluate import evaluate
+
+    def run(follow):
+        suite = EvalConfig(
+            tasks="box-rearrangement",
+            scorers=[ScorerConfig(name="Goal", kind="goal")],
+            output=str(tmp_path / str(follow)),
+            trials=5,
+            controller=ControllerConfig(follow=follow),
+        )
+        return evaluate(suite, progress_factory=Progress())["success"]["box-rearrangement"]["Goal"]
+
+    paper, follow = run(False), run(True)
+    # the follow column takes the box's follow gains (alpha 0.03 slows the oracle: 0.93 over 150 trials, README)
+    assert paper["success_any"] == 1.0 and follow["success_any"] >= 0.6
+    # the oracle's gradient moves all read right; following them adds moves to that count
+    assert paper["gradient_signal_agreement"] == follow["gradient_signal_agreement"] == 1.0
+    assert follow["gradient_moves"] > paper["gradient_moves"]
+    assert follow["probe_moves"] < paper["probe_moves"]  # repeats replace random moves
+    table = (tmp_path / "True" / "table.md").read_text()
+    assert "The same for the gradient moves" in table
 
 
 def test_wilson_interval_known_values():

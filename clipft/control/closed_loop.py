@@ -73,6 +73,10 @@ class TrialRecords:
     probe_count: np.ndarray | None = None
     """(K, bins) random moves that changed the distance (by more than ``PROBE_MIN_PROGRESS``) and got a
     nonzero signal: the moves the controller's gradient is estimated from."""
+    gradient_agree: np.ndarray | None = None
+    """(K, bins) as ``probe_agree``, for the gradient moves (and their repeats, ``ControllerConfig.follow``):
+    the paper's controller does not read their signal; ``follow`` does."""
+    gradient_count: np.ndarray | None = None
 
 
 PROBE_MIN_PROGRESS = 1e-4
@@ -117,17 +121,21 @@ def run_trials(
     frames = [world.snapshot(frames_of)] if frames_of is not None else None
     agree = np.zeros((world.trials, len(PROBE_DISTANCE_LABELS)), dtype=np.int64)
     count = np.zeros_like(agree)
+    moved_agree, moved_count = np.zeros_like(agree), np.zeros_like(agree)
     rows = np.arange(world.trials)
     for step in range(1, steps + 1):
         if stop:
             return None
         signal = scorer.signal(observation)
-        if controller.last_move_random:  # this signal scores the random move just made
+        if step > 1:  # this signal scores the move just made: random (probe) or gradient (or repeated)
             before, after = distances[-2], distances[-1]
             right, counted = probe_counts(signal, before - after)
             bins = np.searchsorted(PROBE_DISTANCE_EDGES[1:-1], before, side="right")
-            agree[rows, bins] += right
-            count[rows, bins] += counted
+            probe = controller.last_move_random
+            agree[rows, bins] += right & probe
+            count[rows, bins] += counted & probe
+            moved_agree[rows, bins] += right & ~probe
+            moved_count[rows, bins] += counted & ~probe
         command = controller.step(signal, observation.robot, observation.object)
         world.act(command)
         observation = world.observe()
@@ -145,4 +153,6 @@ def run_trials(
         frames=frames,
         probe_agree=agree,
         probe_count=count,
+        gradient_agree=moved_agree,
+        gradient_count=moved_count,
     )

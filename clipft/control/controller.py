@@ -72,6 +72,16 @@ class ControllerConfig:
     step). One random move is one probe of V along a random diagonal, and a scorer's sign is
     wrong on some of them; the average of several probes points along the gradient itself.
     0: the paper's (each gradient move uses the last probe alone)."""
+    follow: bool = False
+    """Not the paper's: read each gradient move's own signal (the paper discards it: the next move
+    is random whatever it says). Where it says the move went towards T1 (the signal, summed over
+    the axes, > 0), repeat the move instead of the next random move, and read the repeat the same
+    way; otherwise the paper's alternation resumes with a random move. With the paper's gains a
+    gradient move is the speed clamp, larger than a random move (5x on the chair twin's linear
+    input, 2.5x on the box twin), and a scorer reads larger moves more reliably; a move stopped by
+    a wall or an obstacle shows no change, reads 0 and ends the run.
+    Trials then leave the lockstep's common phase; RMSprop's average is updated on gradient moves
+    only. Not with momentum. False: the paper's alternation."""
 
     def validate(self) -> None:
         if self.c <= 0 or self.alpha <= 0 or self.epsilon <= 0:
@@ -84,6 +94,10 @@ class ControllerConfig:
             raise ValueError("controller stuck_window must be >= 1")
         if not 0 <= self.momentum < 1:
             raise ValueError(f"controller momentum must be in [0, 1) (0: the paper's), got {self.momentum}")
+        if self.follow and (self.momentum or not self.random_moves):
+            raise ValueError(
+                "controller follow repeats gradient moves between random ones: it needs random_moves and momentum 0"
+            )
         if self.signal_threshold < 0:
             raise ValueError(f"controller signal_threshold must be >= 0 (0: off), got {self.signal_threshold}")
         if self.signal_radius < 0:
@@ -132,7 +146,13 @@ class RandomizedController:
         self.m = np.zeros((self.trials, 3))
         self.gradient_updates = 0
         self.stuck = np.zeros(self.trials, dtype=bool)
-        self.last_move_random = False
+        self.random_next = np.full(self.trials, self.config.random_moves)
+        """Per trial: whether its next move is random (or, with ``follow``, a repeat of a gradient move)."""
+        self.last_move_random = np.zeros(self.trials, dtype=bool)
+        """Per trial: whether the last command was a random move (so the next signal scores it)."""
+        self.last_move_follow = np.zeros(self.trials, dtype=bool)
+        """Per trial: whether the last command repeated a gradient move (``follow``)."""
+        self.last_command = np.zeros((self.trials, 3))
 
     def _approach_targets(self, robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
         """x_o, or x_o + [0, 0, lift] for stuck trials (eq. des-pos)."""
@@ -189,20 +209,34 @@ class RandomizedController:
         self.step_index += 1
         dv = self.gradient(signal, robot, obj)
         self.last_dv = dv
-        random_step = config.random_moves and self.step_index % 2 == 1
-        self.last_move_random = random_step
-        if random_step:
-            if isinstance(self.rng, np.random.Generator):
-                command = config.c * self.rng.choice([-1.0, 1.0], size=(self.trials, 3))
-            else:
-                command = config.c * np.stack([rng.choice([-1.0, 1.0], size=3) for rng in self.rng])
-        else:
+        random_rows = self.random_next.copy()
+        follow_rows = np.zeros(self.trials, dtype=bool)
+        if config.follow and self.step_index > 1:  # the last move of a random_next trial was a gradient move
+            follow_rows = random_rows & (signal.sum(axis=1) > 0)
+            random_rows &= ~follow_rows
+        gradient_rows = ~(random_rows | follow_rows)
+        command = np.zeros((self.trials, 3))
+        if gradient_rows.any():
             direction = self._averaged(dv)
             if config.rmsprop:
-                self.v = config.beta * self.v + (1 - config.beta) * dv**2
-                command = config.alpha * direction / (np.sqrt(self.v) + config.epsilon)
+                self.v = np.where(gradient_rows[:, None], config.beta * self.v + (1 - config.beta) * dv**2, self.v)
+                step = config.alpha * direction / (np.sqrt(self.v) + config.epsilon)
             else:
-                command = config.alpha * direction
+                step = config.alpha * direction
+            command = np.where(gradient_rows[:, None], step, command)
+        if random_rows.any():
+            if isinstance(self.rng, np.random.Generator):
+                moves = config.c * self.rng.choice([-1.0, 1.0], size=(self.trials, 3))
+            else:
+                moves = np.zeros((self.trials, 3))
+                for row in np.flatnonzero(random_rows):
+                    moves[row] = config.c * self.rng[row].choice([-1.0, 1.0], size=3)
+            command = np.where(random_rows[:, None], moves, command)
+        command = np.where(follow_rows[:, None], self.last_command, command)
+        self.last_move_random = random_rows
+        self.last_move_follow = follow_rows
+        self.random_next = ~random_rows if config.random_moves else self.random_next
+        self.last_command = command
         self.robot_before = robot
         self.object_before = obj
         return command

@@ -28,6 +28,9 @@ class ScorerConfig:
     """For kind ppo: the saved policy (e.g. outputs/runs/ppo-multitask/policy.zip)."""
     signal_radius: float | None = None
     """This column's controller.signal_radius (m), overriding the suite's (None: the suite's)."""
+    follow: bool | None = None
+    """This column's controller.follow (clipft's, not the paper's: repeat a gradient move while its own signal
+    says it helped), overriding the suite's, with the task's follow gains where it has them (None: the suite's)."""
     deterministic: bool = True
     """For kind ppo: act with the policy's mean (sb3's evaluation default); false samples its Gaussian,
     as in training, from each trial's own generator."""

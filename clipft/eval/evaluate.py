@@ -153,16 +153,19 @@ def save_gif(path: Path, frames: list[np.ndarray], frame_ms: int = 100) -> None:
 
 
 def column_controller(cfg: EvalConfig, scorer: ScorerConfig, task: TaskSpec | None = None):
-    """The suite's controller with the task's own gains where the suite left a field at its
-    default (e.g. c = 0.02 for box-rearrangement), then the column's own overrides."""
+    """The suite's controller with the column's ``follow``, then the task's own gains where the suite left
+    a field at its default (e.g. c = 0.02 for box-rearrangement; with follow, the task's follow gains),
+    then the column's ``signal_radius``."""
     from clipft.control.controller import ControllerConfig
 
     controller = cfg.controller
+    if scorer.follow is not None:
+        controller = dataclasses.replace(controller, follow=scorer.follow)
     if task is not None and task.controller_defaults:
         defaults = ControllerConfig()
         kept = {
             name: value
-            for name, value in task.controller_overrides().items()
+            for name, value in task.controller_overrides(follow=controller.follow).items()
             if getattr(controller, name) == getattr(defaults, name)
         }
         controller = dataclasses.replace(controller, **kept)
@@ -471,12 +474,13 @@ def _episode_record(task: TaskSpec, scorer: str, trial: int, seed: int, steps: i
         "final_distance": float(distance[-1]),
         "first_success_step": int(reached[0]) if len(reached) else None,
     }
-    if records.probe_count is not None:
-        # [agreeing, counted] random moves per bin of the distance before the move (PROBE_DISTANCE_LABELS)
-        record["probe_signal"] = [
-            [int(agree), int(count)]
-            for agree, count in zip(records.probe_agree[row], records.probe_count[row], strict=True)
-        ]
+    # [agreeing, counted] random (probe) and gradient moves per bin of the distance before the move
+    for key, agree, count in (
+        ("probe_signal", records.probe_agree, records.probe_count),
+        ("gradient_signal", records.gradient_agree, records.gradient_count),
+    ):
+        if count is not None:
+            record[key] = [[int(a), int(n)] for a, n in zip(agree[row], count[row], strict=True)]
     if trial == 0:
         record["distance"] = [round(float(value), 5) for value in distance]  # the example trial of the plots
     return record
@@ -507,16 +511,17 @@ def summarise(cfg: EvalConfig, tasks: list[TaskSpec], episodes_path: Path) -> di
                 entry["success_any_by_set"] = {
                     str(seed): float(np.mean(values)) for seed, values in sorted(sets.items())
                 }
-            probes = [row["probe_signal"] for row in rows if "probe_signal" in row]
-            by_bin = np.sum(probes, axis=0) if probes else np.zeros((len(PROBE_DISTANCE_LABELS), 2), dtype=int)
-            agree, counted = by_bin.sum(axis=0)
-            if counted:  # a scorer with a signal, on moves that changed the distance
-                entry["probe_signal_agreement"] = float(agree / counted)
-                entry["probe_moves"] = int(counted)
-                entry["probe_signal_by_distance"] = {
-                    label: [float(a / n) if n else None, int(n)]
-                    for label, (a, n) in zip(PROBE_DISTANCE_LABELS, by_bin, strict=True)
-                }
+            for kind in ("probe", "gradient"):
+                moves = [row[f"{kind}_signal"] for row in rows if f"{kind}_signal" in row]
+                by_bin = np.sum(moves, axis=0) if moves else np.zeros((len(PROBE_DISTANCE_LABELS), 2), dtype=int)
+                agree, counted = by_bin.sum(axis=0)
+                if counted:  # a scorer with a signal, on moves that changed the distance
+                    entry[f"{kind}_signal_agreement"] = float(agree / counted)
+                    entry[f"{kind}_moves"] = int(counted)
+                    entry[f"{kind}_signal_by_distance"] = {
+                        label: [float(a / n) if n else None, int(n)]
+                        for label, (a, n) in zip(PROBE_DISTANCE_LABELS, by_bin, strict=True)
+                    }
             success.setdefault(task.name, {})[scorer.name] = entry
     return {
         "success": success,
@@ -674,18 +679,34 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                 agreement,
             )
         )
-        lines = [
-            "### Closed-loop signal agreement by the distance to the goal before the move (agreement, moves)",
-            "",
-            "| Task | Scorer | " + " | ".join(PROBE_DISTANCE_LABELS) + " |",
-            "|---|---|" + "---|" * len(PROBE_DISTANCE_LABELS),
-        ]
-        for task, row in success.items():
-            for scorer, entry in row.items():
-                if "probe_signal_by_distance" in entry:
-                    cells = _bin_cells(entry["probe_signal_by_distance"])
-                    lines.append(f"| {task} | {scorer} | " + " | ".join(cells) + " |")
-        parts.append("\n".join(lines) + "\n")
+        for kind, title, overall in (
+            (
+                "probe",
+                "Closed-loop signal agreement by the distance to the goal before the move (agreement, moves)",
+                False,
+            ),
+            (
+                "gradient",
+                "The same for the gradient moves (and their repeats, controller.follow): all distances, then by"
+                " distance (agreement, moves; the paper's controller does not read these signals)",
+                True,
+            ),
+        ):
+            labels = ("all", *PROBE_DISTANCE_LABELS) if overall else PROBE_DISTANCE_LABELS
+            lines = [
+                f"### {title}",
+                "",
+                "| Task | Scorer | " + " | ".join(labels) + " |",
+                "|---|---|" + "---|" * len(labels),
+            ]
+            for task, row in success.items():
+                for scorer, entry in row.items():
+                    if f"{kind}_signal_by_distance" in entry:
+                        cells = _bin_cells(entry[f"{kind}_signal_by_distance"])
+                        if overall:
+                            cells = [f"{entry[f'{kind}_signal_agreement']:.2f} ({entry[f'{kind}_moves']})", *cells]
+                        lines.append(f"| {task} | {scorer} | " + " | ".join(cells) + " |")
+            parts.append("\n".join(lines) + "\n")
     if results.get("text_accuracy"):
         accuracy = results["text_accuracy"]
         clip_scorers = [scorer.name for scorer in cfg.scorers if scorer.kind == "clip"]
@@ -723,6 +744,7 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                 "metaworld_success_any",
                 "metaworld_success_final",
                 "probe_signal_agreement",
+                "gradient_signal_agreement",
             ]
         )
         for task, row in success.items():
@@ -738,6 +760,7 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                         entry["metaworld_success_any"],
                         entry["metaworld_success_final"],
                         entry.get("probe_signal_agreement", ""),
+                        entry.get("gradient_signal_agreement", ""),
                     ]
                 )
     plot_results(output, tasks, results, episodes_path)
