@@ -121,7 +121,7 @@ def run_trials(
     frames = [world.snapshot(frames_of)] if frames_of is not None else None
     agree = np.zeros((world.trials, len(PROBE_DISTANCE_LABELS)), dtype=np.int64)
     count = np.zeros_like(agree)
-    moved_agree, moved_count = np.zeros_like(agree), np.zeros_like(agree)
+    gradient_agree, gradient_count = np.zeros_like(agree), np.zeros_like(agree)
     rows = np.arange(world.trials)
     for step in range(1, steps + 1):
         if stop:
@@ -134,8 +134,8 @@ def run_trials(
             probe = controller.last_move_random
             agree[rows, bins] += right & probe
             count[rows, bins] += counted & probe
-            moved_agree[rows, bins] += right & ~probe
-            moved_count[rows, bins] += counted & ~probe
+            gradient_agree[rows, bins] += right & ~probe
+            gradient_count[rows, bins] += counted & ~probe
         command = controller.step(signal, observation.robot, observation.object)
         world.act(command)
         observation = world.observe()
@@ -153,6 +153,6 @@ def run_trials(
         frames=frames,
         probe_agree=agree,
         probe_count=count,
-        gradient_agree=moved_agree,
-        gradient_count=moved_count,
+        gradient_agree=gradient_agree,
+        gradient_count=gradient_count,
     )

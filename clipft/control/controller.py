@@ -235,7 +235,7 @@ class RandomizedController:
         command = np.where(follow_rows[:, None], self.last_command, command)
         self.last_move_random = random_rows
         self.last_move_follow = follow_rows
-        self.random_next = ~random_rows if config.random_moves else self.random_next
+        self.random_next = ~random_rows & config.random_moves  # without random moves: never
         self.last_command = command
         self.robot_before = robot
         self.object_before = obj

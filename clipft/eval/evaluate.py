@@ -605,12 +605,16 @@ def _bin_cells(bins: dict) -> list[str]:
     return [f"{value:.2f} ({count})" if value is not None else f"- ({count})" for value, count in bins.values()]
 
 
-def _markdown_table(title: str, tasks: list[str], scorers: list[str], value) -> str:
-    lines = [f"### {title}", "", "| Task | " + " | ".join(scorers) + " |", "|---|" + "---|" * len(scorers)]
-    for task in tasks:
-        cells = [value(task, scorer) for scorer in scorers]
-        lines.append(f"| {task} | " + " | ".join(cells) + " |")
+def _table(title: str, header: list[str], rows: list[list[str]]) -> str:
+    """A markdown section: ``### title``, then a table of the header's columns and the rows' cells."""
+    lines = [f"### {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
+
+
+def _markdown_table(title: str, tasks: list[str], scorers: list[str], value) -> str:
+    """A table of tasks (rows) by scorers (columns), each cell ``value(task, scorer)``."""
+    return _table(title, ["Task", *scorers], [[task, *(value(task, scorer) for scorer in scorers)] for task in tasks])
 
 
 def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results: dict, episodes_path: Path) -> None:
@@ -652,16 +656,16 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
     }
     if by_set:
         seeds = sorted({seed for values in by_set.values() for seed in values}, key=int)
-        lines = [
-            "### Success at any step per protocol set (the initial positions of one seed)",
-            "",
-            "| Task | Scorer | " + " | ".join(f"seed {seed}" for seed in seeds) + " |",
-            "|---|---|" + "---|" * len(seeds),
-        ]
-        for (task, scorer), values in by_set.items():
-            cells = [f"{values[seed]:.2f}" if seed in values else "-" for seed in seeds]
-            lines.append(f"| {task} | {scorer} | " + " | ".join(cells) + " |")
-        parts.append("\n".join(lines) + "\n")
+        parts.append(
+            _table(
+                "Success at any step per protocol set (the initial positions of one seed)",
+                ["Task", "Scorer", *(f"seed {seed}" for seed in seeds)],
+                [
+                    [task, scorer, *(f"{values[seed]:.2f}" if seed in values else "-" for seed in seeds)]
+                    for (task, scorer), values in by_set.items()
+                ],
+            )
+        )
     if any("probe_signal_agreement" in entry for row in success.values() for entry in row.values()):
 
         def agreement(task, scorer):
@@ -692,21 +696,16 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                 True,
             ),
         ):
-            labels = ("all", *PROBE_DISTANCE_LABELS) if overall else PROBE_DISTANCE_LABELS
-            lines = [
-                f"### {title}",
-                "",
-                "| Task | Scorer | " + " | ".join(labels) + " |",
-                "|---|---|" + "---|" * len(labels),
-            ]
+            rows = []
             for task, row in success.items():
                 for scorer, entry in row.items():
                     if f"{kind}_signal_by_distance" in entry:
                         cells = _bin_cells(entry[f"{kind}_signal_by_distance"])
                         if overall:
                             cells = [f"{entry[f'{kind}_signal_agreement']:.2f} ({entry[f'{kind}_moves']})", *cells]
-                        lines.append(f"| {task} | {scorer} | " + " | ".join(cells) + " |")
-            parts.append("\n".join(lines) + "\n")
+                        rows.append([task, scorer, *cells])
+            labels = ["all", *PROBE_DISTANCE_LABELS] if overall else list(PROBE_DISTANCE_LABELS)
+            parts.append(_table(title, ["Task", "Scorer", *labels], rows))
     if results.get("text_accuracy"):
         accuracy = results["text_accuracy"]
         clip_scorers = [scorer.name for scorer in cfg.scorers if scorer.kind == "clip"]
@@ -719,15 +718,13 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
             )
         )
     for scorer, rows in _gap_rows(results.get("text_accuracy_by_gap") or {}).items():
-        lines = [
-            f"### Text accuracy A of {scorer} by |y2 - y1| (accuracy, pairs)",
-            "",
-            "| Task | " + " | ".join(GAP_LABELS) + " |",
-            "|---|" + "---|" * len(GAP_LABELS),
-        ]
-        for task, bins in rows.items():
-            lines.append(f"| {task} | " + " | ".join(_bin_cells(bins)) + " |")
-        parts.append("\n".join(lines) + "\n")
+        parts.append(
+            _table(
+                f"Text accuracy A of {scorer} by |y2 - y1| (accuracy, pairs)",
+                ["Task", *GAP_LABELS],
+                [[task, *_bin_cells(bins)] for task, bins in rows.items()],
+            )
+        )
     (output / "table.md").write_text("\n".join(parts))
     (output / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     with (output / "results.csv").open("w", newline="") as stream:
