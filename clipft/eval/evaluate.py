@@ -57,15 +57,35 @@ def trial_variation(seed: int, trial: int, task: TaskSpec | None = None) -> Vari
     return Variation.for_episode(seed, trial)
 
 
+def load_scorer_models(scorers: list[ScorerConfig], names: set[str] | None = None) -> dict[str, list]:
+    """The loaded models (``load_model``) of each CLIP column (of ``names``, if given), by column name:
+    ``model`` first, then its ensemble. A model that several columns use is loaded once."""
+    from clipft.models import load_model
+
+    cache: dict[str, tuple] = {}
+    loaded = {}
+    for scorer in scorers:
+        if names is None or scorer.name in names:
+            for model in scorer.models():
+                if repr(model) not in cache:
+                    cache[repr(model)] = load_model(model)
+            loaded[scorer.name] = [cache[repr(model)] for model in scorer.models()]
+    return {name: models for name, models in loaded.items() if models}
+
+
 def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
-    """The scorer of one column for one task; ``loaded`` maps CLIP scorer names to their loaded models."""
+    """The scorer of one column for one task; ``loaded`` is ``load_scorer_models``' answer."""
     if config.kind in ("goal", "none"):
         scorer = GoalScorer(scalar=task.goal_signal == "scalar") if config.kind == "goal" else NullScorer()
         scorer.name = config.name
         return scorer
-    from clipft.control.clip_scorer import ClipScorer
+    from clipft.control.clip_scorer import ClipScorer, EnsembleScorer
 
-    return ClipScorer(config.model, task.t1, task.t2, name=config.name, loaded=loaded[config.name])
+    members = [
+        ClipScorer(model, task.t1, task.t2, name=config.name, loaded=models)
+        for model, models in zip(config.models(), loaded[config.name], strict=True)
+    ]
+    return members[0] if len(members) == 1 else EnsembleScorer(members, name=config.name)
 
 
 def _done_trials(path: Path) -> dict[tuple[str, str], set[int]]:
@@ -179,9 +199,9 @@ def record_in_model_cards(cfg: EvalConfig, output: Path) -> list[Path]:
     from clipft.train.export import attach_evaluation
 
     recorded = []
-    for scorer in cfg.scorers:
-        source = scorer.model.pretrained
-        if scorer.kind != "clip" or not source.startswith("local-dir:"):
+    sources = [model.pretrained for scorer in cfg.scorers for model in scorer.models()]
+    for source in sources:
+        if not source.startswith("local-dir:"):
             continue
         export = Path(source.removeprefix("local-dir:"))
         if any(path.parent.parent == export for path in recorded):
@@ -267,12 +287,7 @@ def _worker_main(cfg: EvalConfig, batches: list[TrialBatch], worker: int, event,
     import torch
 
     torch.set_num_threads(1)  # the processes share the cores
-    from clipft.models import load_model
-
-    used = {batch.scorer for batch in batches}
-    loaded = {
-        scorer.name: load_model(scorer.model) for scorer in cfg.scorers if scorer.kind == "clip" and scorer.name in used
-    }
+    loaded = load_scorer_models(cfg.scorers, {batch.scorer for batch in batches})
     folder = Path(cfg.output) / WORKERS
     run_batches(cfg, batches, loaded, folder / f"worker-{worker}.jsonl", StopRequest(event), queue.put)
 
@@ -346,10 +361,8 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
         import torch
 
         torch.set_num_threads(cfg.threads)
-    from clipft.models import load_model
-
     # load every model once, up front: a bad checkpoint fails before any trial
-    loaded = {scorer.name: load_model(scorer.model) for scorer in cfg.scorers if scorer.kind == "clip"}
+    loaded = load_scorer_models(cfg.scorers)
     if any(scorer.kind == "ppo" for scorer in cfg.scorers):
         from clipft.baseline.ppo import check_policy
 
@@ -561,7 +574,7 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
     import torch
 
     from clipft.train.data import load_task_frames, sample_pairs
-    from clipft.train.loss import pair_correct
+    from clipft.train.loss import margin_correct, similarity_difference
 
     table: dict = {}
     by_gap: dict = {}
@@ -569,23 +582,28 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
         if scorer_config.kind != "clip":
             continue
         for task in tasks:
-            scorer = build_scorer(scorer_config, task, loaded)
-            try:
-                (frames,) = load_task_frames(
-                    cfg.text_accuracy_datasets, scorer.image_size, [task.name], crop=scorer.crop
+            margins = []  # R1 - R2 of each pair, per member of the column (an ensemble has several)
+            for member in build_scorer(scorer_config, task, loaded).members:
+                try:
+                    (frames,) = load_task_frames(
+                        cfg.text_accuracy_datasets, member.image_size, [task.name], crop=member.crop
+                    )
+                except ConfigError:
+                    break  # no held-out data for this task
+                if not margins:  # the same pairs for every member: the frames come in the datasets' order
+                    generator = torch.Generator().manual_seed(cfg.seed)
+                    _, first, second = sample_pairs([frames], cfg.text_accuracy_pairs, generator)
+                    used = torch.unique(torch.cat([first, second]))
+                    y1, y2 = frames.y[first], frames.y[second]
+                features = torch.zeros(len(frames), member.text_features.shape[1])
+                pixels = frames.images[used]
+                features[used] = torch.cat(
+                    [member.encode_pixels(pixels[start : start + 256]) for start in range(0, len(pixels), 256)]
                 )
-            except ConfigError:
-                continue  # no held-out data for this task
-            generator = torch.Generator().manual_seed(cfg.seed)
-            _, first, second = sample_pairs([frames], cfg.text_accuracy_pairs, generator)
-            used = torch.unique(torch.cat([first, second]))
-            features = torch.zeros(len(frames), scorer.text_features.shape[1])
-            pixels = frames.images[used]
-            features[used] = torch.cat(
-                [scorer.encode_pixels(pixels[start : start + 256]) for start in range(0, len(pixels), 256)]
-            )
-            y1, y2 = frames.y[first], frames.y[second]
-            correct = pair_correct(features[first], features[second], scorer.text_features, y1, y2)
+                margins.append(similarity_difference(features[first], features[second], member.text_features))
+            if not margins:
+                continue
+            correct = margin_correct(torch.stack(margins).mean(0), y1, y2)
             table.setdefault(task.name, {})[scorer_config.name] = float(correct.double().mean())
             by_gap.setdefault(task.name, {})[scorer_config.name] = accuracy_by_gap(correct, (y1 - y2).abs())
     return table, by_gap

@@ -71,8 +71,7 @@ class RunConfig:
             )
         if self.scorer.kind == "ppo":
             raise ConfigError("--scorer.kind ppo acts in MetaWorld only; use goal, none or clip")
-        if self.scorer.kind == "clip":
-            self.scorer.model.validate()
+        self.scorer.validate_models()
         if self.position not in ("robot", "marker"):
             raise ConfigError(f"--position must be robot or marker, got {self.position!r}")
         if self.marker_heading is not None and self.position != "marker":
@@ -118,7 +117,7 @@ def run_robot(cfg: RunConfig) -> dict:
     from lerobot.utils.import_utils import register_third_party_plugins
 
     from clipft.control.closed_loop import run_trials
-    from clipft.eval.evaluate import build_scorer, column_controller
+    from clipft.eval.evaluate import build_scorer, column_controller, load_scorer_models
     from clipft.robots.safety import SafeSession
     from clipft.robots.world import PositionSource, RobotWorld
 
@@ -127,12 +126,7 @@ def run_robot(cfg: RunConfig) -> dict:
     task = resolve_tasks(cfg.task)[0]
     steps = cfg.steps or task.episode_steps
     controller = column_controller(_eval_like(cfg), cfg.scorer, task)
-    loaded = {}
-    if cfg.scorer.kind == "clip":
-        from clipft.models import load_model
-
-        loaded[cfg.scorer.name] = load_model(cfg.scorer.model)
-    scorer = build_scorer(cfg.scorer, task, loaded)
+    scorer = build_scorer(cfg.scorer, task, load_scorer_models([cfg.scorer]))
     markers = marker_source(cfg)
     position = (
         PositionSource()

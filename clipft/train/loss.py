@@ -85,8 +85,12 @@ def pair_correct(
     features1: torch.Tensor, features2: torch.Tensor, text_features: torch.Tensor, y1: torch.Tensor, y2: torch.Tensor
 ) -> torch.Tensor:
     """The paper's a_t per pair (bool): (R1 - R2)(y1 - y2) >= 0, R_i = cos(h1 - h2, g_i)."""
-    margin = similarity_difference(features1, features2, text_features).double()
-    return (margin * (y1 - y2).double()) >= 0
+    return margin_correct(similarity_difference(features1, features2, text_features), y1, y2)
+
+
+def margin_correct(margin: torch.Tensor, y1: torch.Tensor, y2: torch.Tensor) -> torch.Tensor:
+    """a_t of each pair from its R1 - R2 (``similarity_difference``): the margin has the sign of y1 - y2."""
+    return (margin.double() * (y1 - y2).double()) >= 0
 
 
 def text_accuracy(
