@@ -1,7 +1,7 @@
 # Run: clipft collect datasets/rearrange.yaml && clipft collect datasets/rearrange-heldout.yaml && clipft train recipes/tiny-rearrange.yaml && clipft eval eval/rearrange-sim.yaml
 # Simulated twins of the paper's real-robot tasks (section 5, Tables 7-8): chair- and box-rearrangement,
 # the paper's protocol of 5 initial positions x 6 trials, 200 steps of 0.2 s (chair) and 50 of 1.0 s (box),
-# each task's own gains (c = 0.1, c = 0.02); the tiny model fine-tuned on 4,000 samples per twin.
+# each task's own gains (c = 0.1, c = 0.02); the tiny model (16-px patches at 160 px) fine-tuned on 4,000 samples per twin.
 # 150 trials: the protocol five times, on the initial positions of seeds 0-4 (one 30-trial cell moves by
 # 0.3 on random moves alone); table.md gives each seed's 30 trials and the pooled rate with its interval.
 # The last column drives the same model with clipft's follow controller. --trials=30 runs the paper's protocol once.
@@ -21,7 +21,7 @@ scorers:
 - name: tiny (finetune)
   kind: clip
   model:
-    architecture: clipft-tiny-p32-224
+    architecture: clipft-tiny-p16-160
     pretrained: local-dir:outputs/runs/tiny-rearrange/export
 # clipft's follow controller (not the paper's): a gradient move is repeated while its own signal says it
 # helped, with the box's follow gains (c = 0.05, alpha = 0.03; the chair keeps c = 0.1)
@@ -29,7 +29,7 @@ scorers:
   kind: clip
   follow: true
   model:
-    architecture: clipft-tiny-p32-224
+    architecture: clipft-tiny-p16-160
     pretrained: local-dir:outputs/runs/tiny-rearrange/export
 text_accuracy_datasets:
 - outputs/datasets/rearrange-heldout/chair-rearrangement

@@ -1,13 +1,16 @@
 # Run: clipft collect datasets/rearrange.yaml && clipft train recipes/tiny-rearrange.yaml
 # One tiny model for both rearrangement twins (section 5), from scratch on their 4,000 samples each: clipft's
-# tiny ViT at 224 px (32-px patches, the same 49 tokens as the 112-px model). A step's 128 frames are drawn as
-# 16 groups of 8 frames of one task and the loss is taken on all 28 pairs inside each group (448 pairs a step
-# for the encoder work of 64; not the paper's sampling, data.group_size=0 is). Until 2026-12-15 the recipe drew
-# independent pairs, a quarter of them near pairs (data.near_pairs=0.25, data.near_window=2; README).
-# About 25 minutes on one core of the 2-core machine.
+# tiny ViT with 16-px patches at 160 px (100 tokens; the 224-px camera image resized to 160). A step's 128 frames
+# are drawn as 16 groups of 8 frames of one task and the loss is taken on all 28 pairs inside each group (448
+# pairs a step for the encoder work of 64; not the paper's sampling, data.group_size=0 is). Until 2026-12-15's
+# sixth sitting the recipe trained clipft-tiny-p32-224 (32-px patches at 224 px, 49 tokens: add
+# --model.architecture=clipft-tiny-p32-224), and until its fifth it drew independent pairs, a quarter of them
+# near pairs (data.near_pairs=0.25, data.near_window=2; README). With the follow controller the 160-px model
+# moves the box twin to its goal in 0.90 of 1,050 trials (three training seeds), the 224-px one in 0.81.
+# 37 minutes on one core with another training on the other (1.2 s a step; 42 minutes beside evaluations).
 output: outputs/runs/tiny-rearrange
 model:
-  architecture: clipft-tiny-p32-224
+  architecture: clipft-tiny-p16-160
   pretrained: ""
 data:
   datasets:
