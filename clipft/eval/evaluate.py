@@ -578,18 +578,22 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
 
     table: dict = {}
     by_gap: dict = {}
+    held_out: dict = {}  # (task, input size, crop) -> its frames, loaded once for every column and member
     for scorer_config in cfg.scorers:
         if scorer_config.kind != "clip":
             continue
         for task in tasks:
             margins = []  # R1 - R2 of each pair, per member of the column (an ensemble has several)
             for member in build_scorer(scorer_config, task, loaded).members:
+                key = (task.name, member.image_size, tuple(member.crop or ()))
                 try:
-                    (frames,) = load_task_frames(
-                        cfg.text_accuracy_datasets, member.image_size, [task.name], crop=member.crop
-                    )
+                    if key not in held_out:
+                        (held_out[key],) = load_task_frames(
+                            cfg.text_accuracy_datasets, member.image_size, [task.name], crop=member.crop
+                        )
                 except ConfigError:
                     break  # no held-out data for this task
+                frames = held_out[key]
                 if not margins:  # the same pairs for every member: the frames come in the datasets' order
                     generator = torch.Generator().manual_seed(cfg.seed)
                     _, first, second = sample_pairs([frames], cfg.text_accuracy_pairs, generator)
