@@ -51,6 +51,25 @@ def smoke_config(datasets, output, **changes) -> TrainConfig:
     return config
 
 
+def smoke_suite(output, scorers, **changes):
+    """A two-trial drawer-open evaluation of ``scorers`` at 64 px, written to ``output``."""
+    import dataclasses
+
+    from clipft.eval.config import EvalConfig
+
+    config = EvalConfig(
+        tasks="drawer-open",
+        trials=2,
+        steps=6,
+        lockstep=2,
+        image_size=64,
+        substeps=2,
+        output=str(output),
+        scorers=scorers,
+    )
+    return dataclasses.replace(config, **changes)
+
+
 def test_smoke_train_writes_metrics_checkpoints_and_export(datasets, tmp_path):
     result = train(smoke_config(datasets, tmp_path / "run"), progress_factory=Progress())
     assert result.complete and result.step == 6
@@ -188,20 +207,14 @@ def test_publish_dry_run_and_upload_calls(datasets, tmp_path, monkeypatch):
 
 
 def test_evaluating_an_export_records_the_tables_in_its_model_card(datasets, tmp_path):
-    from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.eval.config import ScorerConfig
     from clipft.eval.evaluate import evaluate
 
     result = train(smoke_config(datasets, tmp_path / "run"), progress_factory=Progress())
     model = ModelConfig(architecture="clipft-tiny-p16-112", pretrained=f"local-dir:{result.export}")
-    suite = EvalConfig(
-        tasks="drawer-open",
-        trials=2,
-        steps=6,
-        lockstep=2,
-        image_size=64,
-        substeps=2,
-        output=str(tmp_path / "eval-smoke"),
-        scorers=[
+    suite = smoke_suite(
+        tmp_path / "eval-smoke",
+        [
             ScorerConfig(name="tiny", kind="clip", model=model),
             ScorerConfig(name="tiny near", kind="clip", model=model, signal_radius=0.03),
         ],
@@ -255,7 +268,7 @@ def test_a_cropped_run_records_its_crop_and_the_scorer_sees_what_training_saw(da
 
 def test_an_ensemble_column_runs_trials_and_scores_the_mean_margin(datasets, tmp_path):
     from clipft.control.clip_scorer import ClipScorer
-    from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.eval.config import ScorerConfig
     from clipft.eval.evaluate import evaluate
     from clipft.tasks import TASKS
     from clipft.train.data import load_task_frames, sample_pairs
@@ -265,15 +278,10 @@ def test_an_ensemble_column_runs_trials_and_scores_the_mean_margin(datasets, tmp
     for seed in (1, 2):
         result = train(smoke_config(datasets, tmp_path / f"run{seed}", seed=seed), progress_factory=Progress())
         models.append(ModelConfig(architecture="clipft-tiny-p16-112", pretrained=f"local-dir:{result.export}"))
-    suite = EvalConfig(
-        tasks="drawer-open",
-        trials=2,
+    suite = smoke_suite(
+        tmp_path / "eval-ensemble",
+        [ScorerConfig(name="both", kind="clip", model=models[0], ensemble=[models[1]])],
         steps=4,
-        lockstep=2,
-        image_size=64,
-        substeps=2,
-        output=str(tmp_path / "eval-ensemble"),
-        scorers=[ScorerConfig(name="both", kind="clip", model=models[0], ensemble=[models[1]])],
         text_accuracy_datasets=[datasets[0]],
         text_accuracy_pairs=200,
     )

@@ -1,9 +1,9 @@
 """The CLIP scorer: R1 - R2 = cos(h[t] - h[t-1], g1) - cos(h[t] - h[t-1], g2) for K trials at once.
 
 Any open_clip model or checkpoint (zero-shot or fine-tuned) loads through the same code as
-training (``clipft.models``); an :class:`EnsembleScorer` averages the signals of several. Each camera image is encoded once (h[t] is kept as the next
-step's h[t-1]), all K images of a step go through one batched forward, and the two prompts
-are encoded once per scorer. Images get exactly the training preprocessing: PIL bicubic
+training (``clipft.models``); an :class:`EnsembleScorer` averages the signals of several. Each
+camera image is encoded once (h[t] is kept as the next step's h[t-1]), all K images of a step go
+through one batched forward, and the two prompts are encoded once per scorer. Images get exactly the training preprocessing: PIL bicubic
 resize to the model's input size, then open_clip's normalisation.
 """
 

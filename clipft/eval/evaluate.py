@@ -65,12 +65,12 @@ def load_scorer_models(scorers: list[ScorerConfig], names: set[str] | None = Non
     cache: dict[str, tuple] = {}
     loaded = {}
     for scorer in scorers:
-        if names is None or scorer.name in names:
+        if scorer.models() and (names is None or scorer.name in names):
             for model in scorer.models():
                 if repr(model) not in cache:
                     cache[repr(model)] = load_model(model)
             loaded[scorer.name] = [cache[repr(model)] for model in scorer.models()]
-    return {name: models for name, models in loaded.items() if models}
+    return loaded
 
 
 def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
@@ -579,12 +579,14 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
     table: dict = {}
     by_gap: dict = {}
     held_out: dict = {}  # (task, input size, crop) -> its frames, loaded once for every column and member
+    scored: dict = {}  # (task, model) -> R1 - R2 of the pairs: a model in several columns is encoded once
     for scorer_config in cfg.scorers:
         if scorer_config.kind != "clip":
             continue
         for task in tasks:
             margins = []  # R1 - R2 of each pair, per member of the column (an ensemble has several)
-            for member in build_scorer(scorer_config, task, loaded).members:
+            members = build_scorer(scorer_config, task, loaded).members
+            for model, member in zip(scorer_config.models(), members, strict=True):
                 key = (task.name, member.image_size, tuple(member.crop or ()))
                 try:
                     if key not in held_out:
@@ -594,17 +596,20 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
                 except ConfigError:
                     break  # no held-out data for this task
                 frames = held_out[key]
-                if not margins:  # the same pairs for every member: the frames come in the datasets' order
+                if not margins:  # the same pairs for every column and member: the frames come in the datasets' order
                     generator = torch.Generator().manual_seed(cfg.seed)
                     _, first, second = sample_pairs([frames], cfg.text_accuracy_pairs, generator)
                     used = torch.unique(torch.cat([first, second]))
                     y1, y2 = frames.y[first], frames.y[second]
-                features = torch.zeros(len(frames), member.text_features.shape[1])
-                pixels = frames.images[used]
-                features[used] = torch.cat(
-                    [member.encode_pixels(pixels[start : start + 256]) for start in range(0, len(pixels), 256)]
-                )
-                margins.append(similarity_difference(features[first], features[second], member.text_features))
+                if (task.name, repr(model)) not in scored:
+                    features = torch.zeros(len(frames), member.text_features.shape[1])
+                    pixels = frames.images[used]
+                    features[used] = torch.cat(
+                        [member.encode_pixels(pixels[start : start + 256]) for start in range(0, len(pixels), 256)]
+                    )
+                    margin = similarity_difference(features[first], features[second], member.text_features)
+                    scored[(task.name, repr(model))] = margin
+                margins.append(scored[(task.name, repr(model))])
             if not margins:
                 continue
             correct = margin_correct(torch.stack(margins).mean(0), y1, y2)
