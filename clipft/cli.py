@@ -24,6 +24,8 @@ commands:
                  clipft collect datasets/metaworld-6task.yaml --workers 2
                  clipft collect --robot.type=clipft_sim_base --teleop.type=keyboard_rover --task=chair-rearrangement
                  (with --robot/--teleop flags collect is clipft record)
+  collect-moves  record the randomized controller's own moves (every control step of closed-loop trials)
+            e.g. clipft collect-moves datasets/demo-moves.yaml
   train     contrastive fine-tune of an open_clip model on feature-difference/text pairs
             e.g. clipft train recipes/tiny-multitask.yaml
                  clipft train outputs/runs/tiny/config.yaml --resume
@@ -123,6 +125,19 @@ def _collect(argv: list[str]) -> int:
             f"  load: LeRobotDataset('{repo_id_for(result.task)}', root='{result.root}'); card: {result.root / 'README.md'}"
         )
     return 0 if complete else 130
+
+
+def _collect_moves(argv: list[str]) -> int:
+    from clipft.eval.moves import MovesConfig
+
+    cfg = _parse_config(MovesConfig, argv)
+    from clipft.eval.moves import collect_moves
+
+    results = collect_moves(cfg)
+    for task, root, episodes, complete in results:
+        state = "complete" if complete else "INTERRUPTED (continue with --resume)"
+        print(f"{task}: {episodes} trials of controller moves in {root} ({state})")
+    return 0 if results and all(complete for *_, complete in results) else 130
 
 
 def _train(argv: list[str]) -> int:
@@ -367,6 +382,7 @@ def _goal(argv: list[str]) -> int:
 COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "demo": _demo,
     "collect": _collect,
+    "collect-moves": _collect_moves,
     "train": _train,
     "eval": _eval,
     "baseline": _baseline,

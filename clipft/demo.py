@@ -1,9 +1,11 @@
 """``clipft demo``: the whole pipeline on an embedded default, each stage resumable.
 
-collect (drawer-open, 3,000 samples) -> collect a held-out set (other MT1 seed) -> train the
-tiny model for a few minutes -> evaluate it beside the Goal oracle and the signal-free
-controller, printing the success and text-accuracy tables. Every stage runs with ``--resume``,
-so an interrupted demo continues where it stopped and a finished one only reprints.
+collect (drawer-open, 3,000 samples) -> collect a held-out set (other MT1 seed) -> record the
+controller's own moves and a held-out set of them -> train the tiny model for a few minutes, its
+R1 - R2 driven to 0 on moves of the arm alone (tie pairs) -> evaluate it with the paper's
+controller beside the Goal oracle and the signal-free controller, printing the success, text
+accuracy and move signal tables. Every stage runs with ``--resume``, so an interrupted demo
+continues where it stopped and a finished one only reprints.
 """
 
 from __future__ import annotations
@@ -24,7 +26,15 @@ STAGES = (
             "--output=outputs/demo/heldout",
         ],
     ),
-    ("train the tiny model from scratch", ["train", "{recipes}/demo.yaml", "--resume"]),
+    (
+        "record the controller's own moves (Goal and no-signal trials, MT1 seed 3000)",
+        ["collect-moves", "{datasets}/demo-moves.yaml", "--resume"],
+    ),
+    (
+        "record held-out controller moves (MT1 seed 4000)",
+        ["collect-moves", "{datasets}/demo-moves-heldout.yaml", "--resume"],
+    ),
+    ("train the tiny model from scratch, with tie pairs", ["train", "{recipes}/demo.yaml", "--resume"]),
     ("evaluate: success (Table 4) and text accuracy (Table 5)", ["eval", "{eval}/demo.yaml", "--resume"]),
 )
 

@@ -1,7 +1,9 @@
-# Run: clipft eval eval/demo.yaml --resume   (part of `clipft demo` / `make demo`; ~3 min here)
-# The demo's tiny model beside the Goal oracle and the signal-free controller, 5 drawer-open trials.
+# Run: clipft eval eval/demo.yaml --resume   (part of `clipft demo` / `make demo`)
+# The demo's tiny model driving the paper's controller (no gate, no follow) beside the Goal oracle
+# and the signal-free controller, 10 drawer-open trials on MT1 seed 0 (held out from every dataset);
+# text accuracy A on the held-out frames and the move signal measure on held-out controller moves.
 tasks: drawer-open
-trials: 5
+trials: 10
 steps: 0
 seed: 0
 lockstep: 5
@@ -9,13 +11,14 @@ threads: 1
 substeps: 8
 camera: corner4
 image_size: 224
+stop_at_success: true
 output: outputs/demo/eval
 scorers:
 - name: Goal
   kind: goal
 - name: No signal
   kind: none
-- name: tiny (demo)
+- name: tiny (demo), paper's controller
   kind: clip
   model:
     architecture: clipft-tiny-p16-112
@@ -23,3 +26,5 @@ scorers:
 text_accuracy_datasets:
 - outputs/demo/heldout/drawer-open
 text_accuracy_pairs: 2000
+move_datasets:
+- outputs/demo/moves-heldout/drawer-open

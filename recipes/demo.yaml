@@ -1,5 +1,8 @@
-# Run: clipft train recipes/demo.yaml --resume   (part of `clipft demo` / `make demo`; ~5 min here)
-# clipft's tiny ViT from scratch on the demo's drawer-open data.
+# Run: clipft train recipes/demo.yaml --resume   (part of `clipft demo` / `make demo`)
+# clipft's tiny ViT from scratch on the demo's drawer-open data, with tie pairs (not the paper's):
+# 32 moves of the arm alone per step, from the controller's own moves, whose R1 - R2 is driven to
+# 0 (loss + 100 x mean((R1 - R2)^2)), so that the paper's controller is not misled far from the
+# handle. Held-out A and the move signal measure are logged in metrics.jsonl (docs/signal.md).
 output: outputs/demo/run
 model:
   architecture: clipft-tiny-p16-112
@@ -11,6 +14,12 @@ data:
   validation_pairs: 1000
   augment_shift: 8
   augment_brightness: 0.1
+  move_datasets:
+  - outputs/demo/moves/drawer-open
+  tie_pairs: 32
+  tie_weight: 100
+  validation_moves:
+  - outputs/demo/moves-heldout/drawer-open
 steps: 400
 pairs_per_step: 64
 learning_rate: 0.0005

@@ -51,10 +51,16 @@ def test_unwritable_output_is_an_error(tmp_path):
 def test_every_dataset_spec_parses_and_validates():
     specs = sorted((REPO / "datasets").rglob("*.yaml"))
     assert len(specs) >= 1
+    from clipft.eval.moves import MovesConfig
+
+    kinds = []
     for spec in specs:
-        assert spec.read_text().splitlines()[0].startswith("# Run: clipft collect")
-        cfg = _parse_config(CollectConfig, [str(spec)])
+        first = spec.read_text().splitlines()[0]
+        assert first.startswith("# Run: clipft collect"), spec
+        kinds.append(MovesConfig if first.startswith("# Run: clipft collect-moves") else CollectConfig)
+        cfg = _parse_config(kinds[-1], [str(spec)])
         cfg.validate()
+    assert kinds.count(MovesConfig) == 2  # the demo's move datasets
     six = _parse_config(CollectConfig, [str(REPO / "datasets" / "metaworld-6task.yaml")])
     assert len(six.tasks()) == 6 and six.samples * 6 >= 100_000
 
@@ -209,13 +215,16 @@ def test_demo_stages_are_valid_commands():
     from clipft.train.config import TrainConfig
 
     folders = spec_folders()
-    classes = {"collect": CollectConfig, "train": TrainConfig, "eval": EvalConfig}
+    from clipft.eval.moves import MovesConfig
+
+    classes = {"collect": CollectConfig, "collect-moves": MovesConfig, "train": TrainConfig, "eval": EvalConfig}
     seen = []
     for _title, template in STAGES:
         command, *argv = [part.format(**folders) for part in template]
         config = _parse_config(classes[command], argv)
         assert config.resume, "every demo stage resumes, so a second `make demo` continues or reprints"
         seen.append(command)
-    assert seen == ["collect", "collect", "train", "eval"]
+    assert seen == ["collect", "collect", "collect-moves", "collect-moves", "train", "eval"]
     train = _parse_config(TrainConfig, [f"{folders['recipes']}/demo.yaml"])
     assert train.data.datasets == ["outputs/demo/drawer-open"]
+    assert train.data.move_datasets == ["outputs/demo/moves/drawer-open"] and train.data.tie_pairs > 0

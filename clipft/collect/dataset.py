@@ -196,6 +196,9 @@ class DatasetMeta:
     samples_target: int
     """M for this dataset (this shard's share when the job is split with --shard)."""
     clipft_version: str = __version__
+    source: str = "behaviour"
+    """behaviour: thresholded samples of behaviour rollouts (``clipft collect``); controller: every
+    control step of closed-loop trials, the controller's own moves (``clipft collect-moves``)."""
     config: dict = field(default_factory=dict)
     """The resolved collection config that produced (or last extended) the dataset."""
 

@@ -77,6 +77,9 @@ class TrialRecords:
     """(K, bins) as ``probe_agree``, for the gradient moves (and their repeats, ``ControllerConfig.follow``):
     the paper's controller does not read their signal; ``follow`` does."""
     gradient_count: np.ndarray | None = None
+    stopped_at_success: bool = False
+    """The trials ended at the step where the last of them first succeeded (``stop_at_success``):
+    the last-step figures were not measured."""
 
 
 PROBE_MIN_PROGRESS = 1e-4
@@ -106,13 +109,21 @@ def run_trials(
     stop=None,
     frames_of: int | None = None,
     frame_every: int = 5,
+    on_step=None,
+    stop_at_success: bool = False,
 ) -> TrialRecords | None:
     """Run ``len(variations)`` trials of ``steps`` control steps in lockstep (None if ``stop`` was raised).
 
     ``rng``: one Generator or one per trial (see ``RandomizedController``). ``frames_of``: the
     row of a trial whose camera image is kept every ``frame_every`` steps (``TrialRecords.frames``).
+    ``on_step(step, observation, command)``: called with every observation, from the first (step 0,
+    command None) to the last, and the command that led to it (recording controller moves).
+    ``stop_at_success``: end the batch once every trial has succeeded at some step (any-step
+    figures are unchanged; the last step is then not the episode's).
     """
     observation = world.reset(variations)
+    if on_step is not None:
+        on_step(0, observation, None)
     scorer.reset(observation)
     controller = RandomizedController(config, world.trials, rng)
     controller.reset(observation.robot, observation.object)
@@ -123,7 +134,12 @@ def run_trials(
     count = np.zeros_like(agree)
     gradient_agree, gradient_count = np.zeros_like(agree), np.zeros_like(agree)
     rows = np.arange(world.trials)
+    succeeded = observation.success_distance <= tolerance
+    stopped_at_success = False
     for step in range(1, steps + 1):
+        if stop_at_success and succeeded.all():
+            stopped_at_success = True
+            break
         if stop:
             return None
         signal = scorer.signal(observation)
@@ -139,7 +155,10 @@ def run_trials(
         command = controller.step(signal, observation.robot, observation.object)
         world.act(command)
         observation = world.observe()
+        if on_step is not None:
+            on_step(step, observation, command)
         distances.append(observation.success_distance)
+        succeeded |= observation.success_distance <= tolerance
         metaworld_any |= observation.metaworld_success
         if frames is not None and (step % frame_every == 0 or step == steps):
             frames.append(world.snapshot(frames_of))
@@ -155,4 +174,5 @@ def run_trials(
         probe_count=count,
         gradient_agree=gradient_agree,
         gradient_count=gradient_count,
+        stopped_at_success=stopped_at_success,
     )

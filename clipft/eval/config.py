@@ -80,6 +80,10 @@ class EvalConfig:
     """Columns of the tables."""
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     """Randomized-controller gains and switches."""
+    stop_at_success: bool = False
+    """End a lockstep batch once each of its trials has succeeded at some step (clipft's, for speed:
+    the any-step figures, first-success steps and signal agreements of those steps are unchanged;
+    the last-step figures are then not measured). Off: every trial runs its whole episode."""
     substeps: int = 8
     """MetaWorld steps per control step, the command held over them. A MetaWorld step is 12.5 ms
     (frame_skip 5 x 2.5 ms); 8 gives the paper's 0.1 s control step (section 4.2), which also makes
@@ -89,6 +93,9 @@ class EvalConfig:
     """Held-out clipft datasets for Table 5 (text accuracy A of each CLIP scorer)."""
     text_accuracy_pairs: int = 2000
     """Random image pairs per task for A (paper: 2,000)."""
+    move_datasets: list[str] = field(default_factory=list)
+    """Held-out move datasets (``clipft collect-moves``, on seeds apart from the trials'): the signal of
+    every CLIP column scored on the controller's own moves, beside A (the no-signal column as reference)."""
     output: str = "outputs/eval/run"
     """Run folder: results.json, table.md, CSV, episodes.jsonl, config.yaml, plots."""
     resume: bool = False

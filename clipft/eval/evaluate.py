@@ -261,6 +261,7 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
                     stop,
                     frames_of=gif_row,
                     frame_every=cfg.gif_every,
+                    stop_at_success=cfg.stop_at_success,
                 )
             finally:
                 world.close()
@@ -370,6 +371,10 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
             if scorer.kind == "ppo":
                 check_policy(scorer.policy, [task.name for task in tasks], cfg.substeps)
     check_text_accuracy_datasets(cfg.text_accuracy_datasets)
+    if cfg.move_datasets:
+        from clipft.eval.move_signal import move_dataset_tasks
+
+        move_dataset_tasks(cfg.move_datasets)
     output = prepare_output(cfg)
     episodes_path = output / EPISODES
     absorb_worker_records(output, episodes_path)  # left by a killed parallel run
@@ -398,6 +403,10 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
     results = summarise(cfg, tasks, episodes_path)
     if cfg.text_accuracy_datasets and not stop and cfg.shard_index_and_count()[0] == 0:
         results["text_accuracy"], results["text_accuracy_by_gap"] = text_accuracy_table(cfg, tasks, loaded)
+    if cfg.move_datasets and not stop and cfg.shard_index_and_count()[0] == 0:
+        from clipft.eval.move_signal import move_signal_table
+
+        results["move_signal"] = move_signal_table(cfg, tasks, loaded)
     write_outputs(output, cfg, tasks, results, episodes_path)
     results["complete"] = not stop
     if results["complete"] and cfg.record_in_model_card and cfg.shard_index_and_count()[1] == 1:
@@ -435,6 +444,7 @@ def merge_evaluations(shards: list[Path], output: Path) -> dict:
     lines = []
     text_accuracy: dict = {}
     by_gap: dict = {}
+    move_signal: dict = {}
     for shard in shards:
         absorb_worker_records(shard, shard / EPISODES)
         repair_records(shard / EPISODES)
@@ -451,6 +461,7 @@ def merge_evaluations(shards: list[Path], output: Path) -> dict:
             shard_results = json.loads(results_path.read_text())
             text_accuracy = shard_results.get("text_accuracy") or text_accuracy
             by_gap = shard_results.get("text_accuracy_by_gap") or by_gap
+            move_signal = shard_results.get("move_signal") or move_signal
         for gif in shard.glob("gif_*.gif"):
             shutil.copy2(gif, output / gif.name)
     episodes_path.write_text("".join(line + "\n" for line in lines))
@@ -459,6 +470,8 @@ def merge_evaluations(shards: list[Path], output: Path) -> dict:
         results["text_accuracy"] = text_accuracy
     if by_gap:
         results["text_accuracy_by_gap"] = by_gap
+    if move_signal:
+        results["move_signal"] = move_signal
     write_outputs(output, cfg, tasks, results, episodes_path)
     expected = len(tasks) * len(cfg.scorers) * cfg.trials
     results["complete"] = len(seen) == expected
@@ -480,9 +493,9 @@ def _episode_record(task: TaskSpec, scorer: str, trial: int, seed: int, steps: i
         "variation_index": variation.index,
         "steps": steps,
         "success_any": bool(records.success_any[row]),
-        "success_final": bool(records.success_final[row]),
+        "success_final": None if records.stopped_at_success else bool(records.success_final[row]),
         "metaworld_success_any": bool(records.metaworld_success_any[row]),
-        "metaworld_success_final": bool(records.metaworld_success_final[row]),
+        "metaworld_success_final": None if records.stopped_at_success else bool(records.metaworld_success_final[row]),
         "initial_distance": float(distance[0]),
         "final_distance": float(distance[-1]),
         "first_success_step": int(reached[0]) if len(reached) else None,
@@ -512,10 +525,17 @@ def summarise(cfg: EvalConfig, tasks: list[TaskSpec], episodes_path: Path) -> di
             if not rows:
                 continue
             entry = {
-                key: float(np.mean([row[key] for row in rows]))
+                key: _mean_measured([row[key] for row in rows])
                 for key in ("success_any", "success_final", "metaworld_success_any", "metaworld_success_final")
             } | {"trials": len(rows)}
             entry["success_any_ci95"] = list(wilson_interval(sum(row["success_any"] for row in rows), len(rows)))
+            first = [row["first_success_step"] for row in rows if row["first_success_step"] is not None]
+            entry["first_success_median"] = float(np.median(first)) if first else None
+            early = sum(
+                row["first_success_step"] is not None and row["first_success_step"] <= row["steps"] / 4 for row in rows
+            )
+            entry["success_first_quarter"] = early / len(rows)
+            entry["success_first_quarter_ci95"] = list(wilson_interval(early, len(rows)))
             size = protocol_set_size(task)
             if size and max(row["trial"] for row in rows) >= size:  # more than one protocol set
                 sets: dict[int, list[bool]] = {}  # by the seed whose protocol the set repeats
@@ -541,6 +561,12 @@ def summarise(cfg: EvalConfig, tasks: list[TaskSpec], episodes_path: Path) -> di
         "scorers": [scorer.name for scorer in cfg.scorers],
         "tasks": [task.name for task in tasks],
     }
+
+
+def _mean_measured(values: list) -> float | None:
+    """The mean of the measured values (None: not measured, e.g. the last step of a trial stopped at success)."""
+    measured = [value for value in values if value is not None]
+    return float(np.mean(measured)) if measured else None
 
 
 def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
@@ -632,6 +658,20 @@ def _bin_cells(bins: dict) -> list[str]:
     return [f"{value:.2f} ({count})" if value is not None else f"- ({count})" for value, count in bins.values()]
 
 
+def _rate_with_interval(entry: dict | None, key: str) -> str:
+    """ "rate (low-high)" of a success rate and its ``<key>_ci95``, "-" when not measured."""
+    if not entry or key not in entry:
+        return "-"
+    low, high = entry[f"{key}_ci95"]
+    return f"{entry[key]:.2f} ({low:.2f}-{high:.2f})"
+
+
+def _median_step(entry: dict | None) -> str:
+    if not entry or entry.get("first_success_median") is None:
+        return "-"
+    return f"{entry['first_success_median']:.0f}"
+
+
 def _table(title: str, header: list[str], rows: list[list[str]]) -> str:
     """A markdown section: ``### title``, then a table of the header's columns and the rows' cells."""
     lines = [f"### {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -652,7 +692,7 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
     def cell(key):
         def value(task, scorer):
             entry = success.get(task, {}).get(scorer)
-            return f"{entry[key]:.2f}" if entry else "-"
+            return f"{entry[key]:.2f}" if entry and entry[key] is not None else "-"
 
         return value
 
@@ -669,6 +709,18 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
         + ", ".join(sorted({str(entry["trials"]) for row in success.values() for entry in row.values()}))
         + "; in brackets the 95% Wilson interval.\n",
         _markdown_table("Success at any step (as in Table 4)", names, scorers, with_interval),
+        _markdown_table(
+            "Success within the first quarter of the episode (first success at step <= steps / 4)",
+            names,
+            scorers,
+            lambda task, scorer: _rate_with_interval(success.get(task, {}).get(scorer), "success_first_quarter"),
+        ),
+        _markdown_table(
+            "Median control step of the first success (trials that succeeded)",
+            names,
+            scorers,
+            lambda task, scorer: _median_step(success.get(task, {}).get(scorer)),
+        ),
         _markdown_table("Success at the last step", names, scorers, cell("success_final")),
     ]
     if any(task.simulator == "metaworld" for task in tasks):
@@ -752,6 +804,10 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                 [[task, *_bin_cells(bins)] for task, bins in rows.items()],
             )
         )
+    if results.get("move_signal"):
+        from clipft.eval.move_signal import move_signal_markdown
+
+        parts += move_signal_markdown(results["move_signal"], _table)
     (output / "table.md").write_text("\n".join(parts))
     (output / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     with (output / "results.csv").open("w", newline="") as stream:
@@ -769,6 +825,8 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                 "metaworld_success_final",
                 "probe_signal_agreement",
                 "gradient_signal_agreement",
+                "success_first_quarter",
+                "first_success_median",
             ]
         )
         for task, row in success.items():
@@ -785,6 +843,8 @@ def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results:
                         entry["metaworld_success_final"],
                         entry.get("probe_signal_agreement", ""),
                         entry.get("gradient_signal_agreement", ""),
+                        entry.get("success_first_quarter", ""),
+                        "" if entry.get("first_success_median") is None else entry["first_success_median"],
                     ]
                 )
     plot_results(output, tasks, results, episodes_path)

@@ -44,6 +44,21 @@ class DataConfig:
     encodes 2 x pairs_per_step frames, drawn as groups of this many distinct frames of one task,
     and takes the paper's per-pair loss on all k(k-1)/2 pairs inside each group, so one forward
     of the image encoder serves many more pairs. 0: the paper's independent pairs."""
+    move_datasets: list[str] = field(default_factory=list)
+    """Move datasets (``clipft collect-moves``: every control step of closed-loop trials) of the tasks
+    trained on; their moves feed ``tie_pairs`` and ``move_pairs`` (not the paper's data)."""
+    tie_pairs: int = 0
+    """Moves of the arm alone (the object still) per step whose R1 - R2 is driven to 0 by the tie
+    term (not the paper's): the paper's controller divides R1 - R2 by a move of a few mm, so a
+    signal on such moves swamps its approach term. 0: off."""
+    tie_weight: float = 100.0
+    """w of the tie term: loss + w * mean((R1 - R2)^2) over the tie pairs."""
+    move_pairs: int = 0
+    """Moves that changed the distance (consecutive control steps), per step, added to the paper's
+    per-pair loss beside its random pairs (not the paper's). 0: off."""
+    validation_moves: list[str] = field(default_factory=list)
+    """Held-out move datasets: the move signal measure (``clipft.train.moves``) is logged beside A at
+    every evaluation, so a checkpoint or recipe can be chosen by it."""
     augment_shift: int = 0
     """Training augmentation (not the paper's): shift both images of a pair by the same random
     offset of up to this many pixels per axis (edge pixels repeat); 0 turns it off. The camera
@@ -80,6 +95,16 @@ class DataConfig:
         if self.group_size and self.near_pairs:
             raise ConfigError(
                 "data.group_size draws its pairs inside frame groups; it does not combine with data.near_pairs, set one of them to 0"
+            )
+        if self.tie_pairs < 0 or self.move_pairs < 0 or self.tie_weight < 0:
+            raise ConfigError(
+                f"data.tie_pairs, data.move_pairs and data.tie_weight must be >= 0, got "
+                f"{self.tie_pairs}, {self.move_pairs}, {self.tie_weight}"
+            )
+        if (self.tie_pairs or self.move_pairs) and not self.move_datasets:
+            raise ConfigError(
+                "data.tie_pairs and data.move_pairs draw controller moves: give data.move_datasets "
+                "(record them with `clipft collect-moves`)"
             )
         if self.augment_shift < 0:
             raise ConfigError(f"data.augment_shift must be >= 0 pixels, got {self.augment_shift}")

@@ -9,7 +9,7 @@ in training, in ``clipft eval`` and in plain open_clip.
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -32,9 +32,19 @@ class TaskFrames:
     """float64 (N,): y = -distance of the handle to its goal."""
     episodes: torch.Tensor
     """int64 (N,): episode key, unique across the task's datasets."""
+    columns: dict[str, torch.Tensor] = field(default_factory=dict)
+    """Further dataset columns asked for (``load_task_frames(columns=...)``), float64 (N, width)."""
 
     def subset(self, mask: torch.Tensor) -> TaskFrames:
-        return TaskFrames(self.name, self.t1, self.t2, self.images[mask], self.y[mask], self.episodes[mask])
+        return TaskFrames(
+            self.name,
+            self.t1,
+            self.t2,
+            self.images[mask],
+            self.y[mask],
+            self.episodes[mask],
+            {name: values[mask] for name, values in self.columns.items()},
+        )
 
     def __len__(self) -> int:
         return len(self.y)
@@ -75,12 +85,16 @@ def load_task_frames(
     only_tasks: list[str] | None = None,
     frame_stride: int = 1,
     crop: list[int] | None = None,
+    columns: tuple[str, ...] = (),
+    kind: str | None = None,
 ) -> list[TaskFrames]:
     """Load the frames of the given datasets, grouped by task, resized to ``image_size`` (first
     cropped to ``crop``, [left, top, right, bottom], when one is given: ``ModelConfig.image_crop``).
 
     ``frame_stride`` k keeps every k-th stored frame (all episodes stay: less memory, the same
-    variety). Images are decoded straight into one preallocated array per task.
+    variety). Images are decoded straight into one preallocated array per task. ``columns``: further
+    numeric columns to keep (``TaskFrames.columns``); ``kind``: accept only datasets whose
+    ``DatasetMeta.source`` is this (``controller``: move datasets).
     """
     import pyarrow.parquet as parquet
 
@@ -94,6 +108,11 @@ def load_task_frames(
         meta = DatasetMeta.read(root)
         if not meta.t1 or not meta.t2:
             raise ConfigError(f"dataset {source}: its metadata has no T1/T2 texts")
+        if kind is not None and meta.source != kind:
+            raise ConfigError(
+                f"dataset {source}: its frames are {meta.source} samples; {kind} samples are needed here"
+                + (" (record them with `clipft collect-moves`)" if kind == "controller" else "")
+            )
         if only_tasks and meta.task not in only_tasks:
             continue
         entry = grouped.setdefault(meta.task, {"t1": meta.t1, "t2": meta.t2, "files": []})
@@ -116,8 +135,9 @@ def load_task_frames(
             raise ConfigError(f"task {name}: {total} frame(s) in the datasets; at least two are needed to form a pair")
         images = np.empty((total, 3, image_size, image_size), dtype=np.uint8)
         y, episodes, filled = [], [], 0
+        extra: dict[str, list] = {column: [] for column in columns}
         for dataset_number, file, _rows in entry["files"]:
-            table = parquet.read_table(file, columns=[IMAGE_KEY, "y", "episode_index"])
+            table = parquet.read_table(file, columns=[IMAGE_KEY, "y", "episode_index", *columns])
             keep = range(0, table.num_rows, frame_stride)
             cells = table.column(IMAGE_KEY).to_pylist()
             for row in keep:
@@ -127,6 +147,9 @@ def load_task_frames(
             y += [float(np.asarray(values[row]).reshape(-1)[0]) for row in keep]
             indices = table.column("episode_index").to_pylist()
             episodes += [dataset_number * 1_000_000 + int(indices[row]) for row in keep]
+            for column in columns:
+                values = table.column(column).to_pylist()
+                extra[column] += [np.asarray(values[row], dtype=np.float64).reshape(-1) for row in keep]
             del table, cells
         tasks.append(
             TaskFrames(
@@ -136,6 +159,7 @@ def load_task_frames(
                 images=torch.from_numpy(images),
                 y=torch.tensor(y, dtype=torch.float64),
                 episodes=torch.tensor(episodes, dtype=torch.int64),
+                columns={column: torch.from_numpy(np.stack(values)) for column, values in extra.items()},
             )
         )
     if not tasks:

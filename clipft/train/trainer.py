@@ -24,7 +24,14 @@ from clipft.collect.config import ConfigError
 from clipft.interrupt import StopRequest
 from clipft.train.config import TrainConfig
 from clipft.train.data import TaskFrames, load_task_frames, sample_groups, sample_pairs, split_by_episode
-from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets, text_accuracy
+from clipft.train.loss import (
+    feature_difference_loss,
+    in_batch_loss,
+    pair_targets,
+    similarity_difference,
+    text_accuracy,
+)
+from clipft.train.moves import Moves, find_moves, load_moves, move_margins, move_signal_metrics
 
 CHECKPOINTS = "checkpoints"
 EXPORT = "export"
@@ -40,6 +47,8 @@ class TrainResult:
     export: Path | None
     model: object = None
     """The trained (unwrapped) open_clip model."""
+    move_metrics: dict = dataclasses.field(default_factory=dict)
+    """The move signal measure per task on ``data.validation_moves`` at the end (``move_signal_metrics``)."""
 
 
 class SamplerState:
@@ -133,6 +142,36 @@ def evaluate_text_accuracy(
     return accuracy
 
 
+MOVE_METRICS_LOGGED = ("agreement", "still_abs_median", "still_to_moving", "progress_correlation")
+"""The move signal measures logged at every evaluation (``move_signal_metrics``), as moves/<task>/<name>."""
+
+
+@torch.no_grad()
+def evaluate_moves(model, held_out: list, mean, std, device) -> dict[str, dict]:
+    """The move signal measure per task (``move_signal_metrics``) on held-out (frames, moves, tokens)."""
+    was_training = model.training
+    model.eval()
+    metrics = {}
+    for frames, moves, tokens in held_out:
+        text_features = model.encode_text(tokens.to(device)).float().cpu()
+        margin = move_margins(
+            lambda images: encode_frames(model, images, mean, std, device), frames, moves, text_features
+        )
+        metrics[frames.name] = move_signal_metrics(margin, moves)
+    model.train(was_training)
+    return metrics
+
+
+def flat_move_metrics(metrics: dict[str, dict]) -> dict[str, float]:
+    """The logged measures as one metrics row: {moves/<task>/<name>: value}."""
+    return {
+        f"moves/{task}/{name}": values[name]
+        for task, values in metrics.items()
+        for name in MOVE_METRICS_LOGGED
+        if values.get(name) is not None
+    }
+
+
 @dataclass
 class PairBatch:
     """One micro-batch: the frames to encode and, per pair, its labels, task and images.
@@ -148,6 +187,121 @@ class PairBatch:
     task_index: torch.Tensor
     first: torch.Tensor
     second: torch.Tensor
+    tie_task: torch.Tensor | None = None
+    """Tie pairs (``data.tie_pairs``), after the pairs' frames in ``images``: their tasks, (T,)..."""
+    tie_first: torch.Tensor | None = None
+    """...and the rows of their frames before and after the move in ``images``."""
+    tie_second: torch.Tensor | None = None
+
+
+@dataclass
+class MovePool:
+    """One training task's controller moves (``data.move_datasets``): frames and which moves to draw."""
+
+    frames: TaskFrames
+    still: Moves
+    """Moves of the arm alone (the tie pairs)."""
+    moving: Moves
+    """Moves that changed the distance (the move pairs)."""
+
+
+def move_pools(cfg: TrainConfig, tasks: list[TaskFrames], image_size: int, crop) -> list[MovePool] | None:
+    """The moves of ``data.move_datasets``, one pool per training task (None without move datasets)."""
+    if not cfg.data.move_datasets:
+        return None
+    from clipft.train.moves import CHANGED_DISTANCE
+
+    loaded = {frames.name: frames for frames in load_moves(cfg.data.move_datasets, image_size, crop=crop)}
+    pools = []
+    for task in tasks:
+        frames = loaded.get(task.name)
+        if frames is None or (frames.t1, frames.t2) != (task.t1, task.t2):
+            raise ConfigError(
+                f"data.move_datasets: no moves of task {task.name} with its texts (found: {', '.join(loaded) or 'none'})"
+            )
+        moves = find_moves(frames)
+        still = _select(moves, moves.still)
+        moving = _select(moves, abs(moves.progress) > CHANGED_DISTANCE)
+        if (cfg.data.tie_pairs and not len(still)) or (cfg.data.move_pairs and not len(moving)):
+            raise ConfigError(
+                f"data.move_datasets: task {task.name} has {len(still)} moves of the arm alone and {len(moving)} "
+                "moves of the object; record more trials with `clipft collect-moves`"
+            )
+        pools.append(MovePool(frames, still, moving))
+    return pools
+
+
+def _select(moves: Moves, mask) -> Moves:
+    rows = torch.from_numpy(mask.nonzero()[0])
+    return dataclasses.replace(
+        moves,
+        **{
+            name: value[rows] if isinstance(value, torch.Tensor) else value[rows.numpy()]
+            for name, value in vars(moves).items()
+        },
+    )
+
+
+def _draw_moves(pools: list[MovePool], count: int, kind: str, generator: torch.Generator):
+    """``count`` moves of ``kind`` (still or moving): (task index, frames before (count, 3, S, S),
+    frames after, y before, y after)."""
+    task_index = torch.randint(len(pools), (count,), generator=generator)
+    shape = pools[0].frames.images.shape[1:]
+    before, after = torch.empty((count, *shape), dtype=torch.uint8), torch.empty((count, *shape), dtype=torch.uint8)
+    y_before, y_after = torch.empty(count, dtype=torch.float64), torch.empty(count, dtype=torch.float64)
+    for number, pool in enumerate(pools):
+        rows = (task_index == number).nonzero().flatten()
+        if len(rows):
+            moves = getattr(pool, kind)
+            chosen = torch.randint(len(moves), (len(rows),), generator=generator)
+            first, second = moves.before[chosen], moves.after[chosen]
+            before[rows], after[rows] = pool.frames.images[first], pool.frames.images[second]
+            y_before[rows], y_after[rows] = pool.frames.y[first], pool.frames.y[second]
+    return task_index, before, after, y_before, y_after
+
+
+def add_moves(
+    pairs: PairBatch,
+    pools: list[MovePool],
+    tie_pairs: int,
+    move_pairs: int,
+    generator: torch.Generator,
+    mean,
+    std,
+    shift: int = 0,
+    brightness: float = 0.0,
+) -> PairBatch:
+    """``pairs`` with ``move_pairs`` moving moves added as pairs and ``tie_pairs`` still moves as tie
+    pairs; each move's two frames get one augmentation, as a pair's do."""
+
+    def frames_of(before, after):
+        images = torch.cat([before, after])
+        if shift or brightness:
+            images = augment_pairs(images, generator, shift, brightness)
+        return normalise_images(images, mean, std)
+
+    images, y1, y2, task_index = [pairs.images], [pairs.y1], [pairs.y2], [pairs.task_index]
+    first, second = [pairs.first], [pairs.second]
+    offset = len(pairs.images)
+    if move_pairs:
+        tasks, before, after, y_before, y_after = _draw_moves(pools, move_pairs, "moving", generator)
+        images.append(frames_of(before, after))
+        rows = torch.arange(move_pairs)
+        first.append(offset + rows)
+        second.append(offset + move_pairs + rows)
+        y1.append(y_before)
+        y2.append(y_after)
+        task_index.append(tasks)
+        offset += 2 * move_pairs
+    batch = PairBatch(
+        torch.cat(images), torch.cat(y1), torch.cat(y2), torch.cat(task_index), torch.cat(first), torch.cat(second)
+    )
+    if tie_pairs:
+        tasks, before, after, _, _ = _draw_moves(pools, tie_pairs, "still", generator)
+        rows = torch.arange(tie_pairs)
+        batch.images = torch.cat([batch.images, frames_of(before, after)])
+        batch.tie_task, batch.tie_first, batch.tie_second = tasks, offset + rows, offset + tie_pairs + rows
+    return batch
 
 
 def augment_pairs(
@@ -301,9 +455,18 @@ class PairEncoder(torch.nn.Module):
 
 
 def pair_loss(
-    encoder, pairs: PairBatch, tokens: torch.Tensor, text_rows: torch.Tensor, device, in_batch_negatives: bool
+    encoder,
+    pairs: PairBatch,
+    tokens: torch.Tensor,
+    text_rows: torch.Tensor,
+    device,
+    in_batch_negatives: bool,
+    tie_weight: float = 0.0,
 ):
-    """Encode both images of every pair in one forward and the prompts once; return (loss, logit scale)."""
+    """Encode every image of the batch in one forward and the prompts once; return (loss, logit scale).
+
+    With tie pairs the loss adds ``tie_weight`` x the mean of (R1 - R2)^2 over them: moves of the
+    arm alone, whose true answer is neither text."""
     features, text_features, scale = encoder(pairs.images.to(device, non_blocking=True), tokens)
     features1, features2 = features[pairs.first.to(device)], features[pairs.second.to(device)]
     targets = pair_targets(pairs.y1, pairs.y2).to(device)
@@ -311,8 +474,17 @@ def pair_loss(
     if in_batch_negatives:
         positive = pair_rows.gather(1, targets[:, None]).squeeze(1)
         negative = pair_rows.gather(1, (1 - targets)[:, None]).squeeze(1)
-        return in_batch_loss(features1, features2, text_features, positive, negative, scale), scale
-    return feature_difference_loss(features1, features2, text_features[pair_rows], targets, scale), scale
+        loss = in_batch_loss(features1, features2, text_features, positive, negative, scale)
+    else:
+        loss = feature_difference_loss(features1, features2, text_features[pair_rows], targets, scale)
+    if pairs.tie_task is not None:
+        margin = similarity_difference(
+            features[pairs.tie_second.to(device)],
+            features[pairs.tie_first.to(device)],
+            text_features[text_rows[pairs.tie_task.to(device)]],
+        )
+        loss = loss + tie_weight * margin.pow(2).mean()
+    return loss, scale
 
 
 def _parameter_groups(model, weight_decay: float) -> list[dict]:
@@ -420,6 +592,15 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
             raise ConfigError(f"task {task.name}: fewer than {what} training frames after the episode split")
     prompts = PromptTable(train_tasks, tokenizer)
     validation = validation_pairs(validation_tasks, cfg.data.validation_pairs, cfg.seed) if validation_tasks else {}
+    pools = move_pools(cfg, train_tasks, image_size, image_crop_of(cfg.model))
+    held_out_moves = [
+        (frames, find_moves(frames), tokenizer([frames.t1, frames.t2]))
+        for frames in (
+            load_moves(cfg.data.validation_moves, image_size, crop=image_crop_of(cfg.model))
+            if cfg.data.validation_moves
+            else []
+        )
+    ]
 
     accelerator = Accelerator(
         cpu=cfg.cpu,
@@ -453,6 +634,7 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     metrics_file = run / METRICS
     tensorboard = _tensorboard_writer(cfg, run, accelerator)
     accuracy: dict[str, float] = {}
+    move_metrics: dict[str, dict] = {}
     window_start, window_pairs = time.perf_counter(), 0
     stop = StopRequest()
     with stop:
@@ -473,8 +655,22 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
                     task_weights,
                     cfg.data.group_size,
                 )
+                if pools is not None:
+                    pairs = add_moves(
+                        pairs,
+                        pools,
+                        cfg.data.tie_pairs // cfg.gradient_accumulation,
+                        cfg.data.move_pairs // cfg.gradient_accumulation,
+                        sampler.generator,
+                        mean,
+                        std,
+                        cfg.data.augment_shift,
+                        cfg.data.augment_brightness,
+                    )
                 with accelerator.accumulate(encoder), accelerator.autocast():
-                    loss, scale = pair_loss(encoder, pairs, tokens, text_rows, device, cfg.data.in_batch_negatives)
+                    loss, scale = pair_loss(
+                        encoder, pairs, tokens, text_rows, device, cfg.data.in_batch_negatives, cfg.data.tie_weight
+                    )
                     accelerator.backward(loss)
                     optimizer.step()  # a no-op until the last micro-step (accelerate's accumulation)
                     optimizer.zero_grad()
@@ -504,6 +700,11 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
                     accelerator,
                     tensorboard,
                 )
+            if held_out_moves and (step % cfg.eval_every == 0 or step == cfg.steps):
+                move_metrics = evaluate_moves(unwrapped, held_out_moves, mean, std, device)
+                _append_metrics(
+                    metrics_file, {"step": step, **flat_move_metrics(move_metrics)}, accelerator, tensorboard
+                )
             if step % cfg.checkpoint_every == 0 or step == cfg.steps:
                 save_checkpoint(accelerator, run, step, cfg.keep_checkpoints)
             if step % cfg.log_every == 0 or step % cfg.eval_every == 0 or step % cfg.checkpoint_every == 0:
@@ -522,7 +723,15 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
 
         export = export_run(unwrapped, model_config, cfg, run, train_tasks, accuracy)
     accelerator.wait_for_everyone()
-    return TrainResult(run=run, step=sampler.step, complete=complete, accuracy=accuracy, export=export, model=unwrapped)
+    return TrainResult(
+        run=run,
+        step=sampler.step,
+        complete=complete,
+        accuracy=accuracy,
+        export=export,
+        model=unwrapped,
+        move_metrics=move_metrics,
+    )
 
 
 def _append_metrics(path: Path, row: dict, accelerator, tensorboard=None) -> None:
