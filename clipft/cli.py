@@ -56,6 +56,9 @@ commands:
             eval (closed-loop control steps/s beside render+physics-only and encoder-only rates),
             ppo (PPO training environment steps/s beside the physics-only rate)
             e.g. clipft bench collect; clipft bench train; clipft bench eval; clipft bench ppo
+  score     a model as a progress signal: per-frame R1 - R2 and progress of a dataset, video or folder of frames
+            e.g. clipft score outputs/demo/heldout/drawer-open --model.pretrained=local-dir:outputs/demo/run/export
+                 clipft score episode.mp4 --task drawer-open --model.pretrained=local-dir:RUN/export --output outputs/score/x
 
 Run `clipft <command> --help` for the options of a command.
 """
@@ -309,6 +312,35 @@ def _bench(argv: list[str]) -> int:
     return benchmarks[argv[0]](argv[1:])
 
 
+def _score(argv: list[str]) -> int:
+    if argv and not argv[0].startswith("-") and not argv[0].endswith((".yaml", ".yml")):
+        argv = [f"--source={argv[0]}", *argv[1:]]  # SOURCE is positional; a leading YAML file is a config
+    from clipft.score.config import ScoreConfig
+
+    cfg = _parse_config(ScoreConfig, argv)
+    from clipft.score.command import score
+    from clipft.score.sources import SourceError
+
+    try:
+        result = score(cfg)
+    except SourceError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    summary = result.summary
+    correlation = summary["value_order_correlation"]
+    print(
+        f"scored {summary['frames']} frames in {summary['episodes']} episodes of {cfg.source} "
+        f"({summary['frames_per_s']:.0f} frames/s); texts ({summary['texts_from']}): {summary['t1']!r} / {summary['t2']!r}"
+    )
+    print(
+        f"  value-order correlation (Spearman of progress with {summary['correlated_with']}, mean over "
+        f"{summary['episodes_correlated']} episodes): {'n/a' if correlation is None else f'{correlation:.3f}'}; "
+        f"flip agreement {summary['flip_agreement']:.3f}"
+    )
+    print(f"  {result.output}/scores.csv, summary.json, progress_<episode>.png")
+    return 0
+
+
 def _run(argv: list[str]) -> int:
     from lerobot.utils.import_utils import register_third_party_plugins
 
@@ -380,6 +412,7 @@ COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "calibrate": _calibrate,
     "goal": _goal,
     "bench": _bench,
+    "score": _score,
 }
 
 
