@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Literal
 
-from clipft.collect.config import ConfigError
+from clipft.collect.config import Camera, ConfigError
+from clipft.models import ModelConfig
 from clipft.tasks import resolve_tasks
 
 
@@ -76,6 +78,15 @@ class PPOConfig:
     """Most recent checkpoints kept."""
     resume: bool = False
     """Continue the run in output from its latest checkpoint (model, optimizer, step and episode counts)."""
+    reward: Literal["metaworld", "clip"] = "metaworld"
+    """The reward PPO learns from: MetaWorld's own, or clip: a clipft model's R1 - R2 of the frames rendered
+    before and after each control step, against the running task's T1/T2 (clipft.score.reward.ClipReward)."""
+    reward_model: ModelConfig = field(default_factory=lambda: ModelConfig(architecture="clipft-tiny-p16-112"))
+    """For reward clip: the model (e.g. --reward-model.pretrained=local-dir:outputs/demo/run/export)."""
+    reward_camera: Camera = "corner4"
+    """For reward clip: the MetaWorld camera rendered each step (the one the model's data was collected with)."""
+    reward_image_size: int = 224
+    """For reward clip: the rendered frame's size in pixels (the collected data's; the model resizes it)."""
 
     def validate(self) -> None:
         others = [task.name for task in resolve_tasks(self.tasks) if task.simulator != "metaworld"]
@@ -112,6 +123,16 @@ class PPOConfig:
                 raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.hidden < 1:
             raise ConfigError(f"hidden must be >= 1, got {self.hidden}")
+        if self.reward == "clip":
+            model = self.reward_model
+            if not model.pretrained and not model.architecture.startswith(("local-dir:", "hf-hub:")):
+                raise ConfigError(
+                    "reward clip needs trained weights: --reward-model.pretrained=local-dir:RUN/export "
+                    "(or a checkpoint file); a randomly initialised model's signal is noise"
+                )
+            model.validate()
+            if not 32 <= self.reward_image_size <= 1024:
+                raise ConfigError(f"reward_image_size must be between 32 and 1024 pixels, got {self.reward_image_size}")
 
     @property
     def minibatch_size(self) -> int:

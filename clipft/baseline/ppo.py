@@ -92,7 +92,8 @@ class MultiTaskEnv(gym.Env):
     ``episode_steps`` steps (time-limit truncation; MetaWorld never terminates).
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"]}
+    render_mode = "rgb_array"
 
     def __init__(
         self,
@@ -185,6 +186,10 @@ class MultiTaskEnv(gym.Env):
             )
         return inputs, float(reward), False, truncated, {}
 
+    def render(self) -> np.ndarray:
+        """The running task's camera image, (H, W, 3) uint8, through ``MetaWorldScene.render``."""
+        return self._scene.render()
+
     def close(self) -> None:
         for scene in self._scenes:
             scene.close()
@@ -272,6 +277,7 @@ def build_model(cfg: PPOConfig, env, tasks: list[TaskSpec]) -> PaperPPO:
         "action": "xyz in [-1, 1], gripper held closed (+1)",
         "episode_steps": cfg.episode_steps,
         "substeps": cfg.substeps,
+        "reward": cfg.reward,
     }
     return model
 
@@ -280,7 +286,11 @@ def make_envs(cfg: PPOConfig, tasks: list[TaskSpec], completed: list[int], check
     """The training environments (a DummyVecEnv, inside VecNormalize when rewards are normalised)."""
     # scenes task by task: each task's first scene builds its MT1(seed 0) (about 1 s), the others reuse it
     scenes = [
-        [MetaWorldScene(task, max_steps=cfg.episode_steps * cfg.substeps) for _ in range(cfg.envs)] for task in tasks
+        [
+            MetaWorldScene(task, cfg.reward_camera, cfg.reward_image_size, max_steps=cfg.episode_steps * cfg.substeps)
+            for _ in range(cfg.envs)
+        ]
+        for task in tasks
     ]
     envs = [
         MultiTaskEnv(
@@ -295,6 +305,8 @@ def make_envs(cfg: PPOConfig, tasks: list[TaskSpec], completed: list[int], check
         )
         for index in range(cfg.envs)
     ]
+    if cfg.reward == "clip":
+        envs = clip_reward_envs(cfg, envs)
     vector = DummyVecEnv([lambda env=env: env for env in envs])
     if not cfg.normalize_reward:
         return vector
@@ -303,8 +315,18 @@ def make_envs(cfg: PPOConfig, tasks: list[TaskSpec], completed: list[int], check
     return VecNormalize(vector, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
 
 
+def clip_reward_envs(cfg: PPOConfig, envs: list[MultiTaskEnv]) -> list[gym.Env]:
+    """The environments with the reward of ``cfg.reward_model`` (one model loaded for all of them)."""
+    from clipft.score.api import ProgressModel
+    from clipft.score.reward import ClipReward
+
+    first = envs[0].tasks[0]
+    model = ProgressModel(cfg.reward_model, first.t1, first.t2)
+    return [ClipReward(env, model, texts=lambda unwrapped: (unwrapped.task.t1, unwrapped.task.t2)) for env in envs]
+
+
 def training_envs(env) -> list[MultiTaskEnv]:
-    return (env.venv if isinstance(env, VecNormalize) else env).envs
+    return [environment.unwrapped for environment in (env.venv if isinstance(env, VecNormalize) else env).envs]
 
 
 class _UpdateHook(BaseCallback):

@@ -60,10 +60,20 @@ class ProgressModel:
             raise ValueError(f"T1 and T2 must be two different non-empty texts, got {t1!r} and {t2!r}")
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+        if loaded is None:
+            from clipft.models import load_model
+
+            loaded = load_model(model)
+        self._loaded = loaded
         self.scorer = ClipScorer(model, t1, t2, device=device, loaded=loaded)
         self.model_config = model
         self.t1, self.t2 = t1, t2
+        self.device = device
         self.batch_size = batch_size
+
+    def with_texts(self, t1: str, t2: str) -> ProgressModel:
+        """The same loaded model scoring against other texts (no second load)."""
+        return ProgressModel(self.model_config, t1, t2, self.device, self.batch_size, loaded=self._loaded)
 
     @property
     def name(self) -> str:

@@ -1,0 +1,102 @@
+"""The ClipReward gymnasium wrapper and `clipft baseline ppo --reward=clip`."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from clipft.baseline.config import PPOConfig
+from clipft.collect.config import ConfigError
+from clipft.models import ModelConfig
+from clipft.score import ProgressModel
+from clipft.score.reward import ClipReward
+from clipft.tasks import TASKS
+
+
+@pytest.fixture(scope="module")
+def weights(tmp_path_factory) -> str:
+    from clipft.models import load_model
+
+    torch.manual_seed(0)
+    model, *_ = load_model(ModelConfig(architecture="clipft-tiny-p16-112"))
+    path = tmp_path_factory.mktemp("model") / "tiny.pt"
+    torch.save(model.state_dict(), path)
+    return str(path)
+
+
+class Frames(gym.Env):
+    """A fake environment: its frame at step k is ``frames[k]``, its own reward always 7; task by episode."""
+
+    metadata = {"render_modes": ["rgb_array"]}
+    render_mode = "rgb_array"
+
+    def __init__(self, frames: np.ndarray, tasks: list[str]):
+        self.frames, self.tasks, self.episode = frames, tasks, -1
+        self.observation_space = gym.spaces.Box(0, 1, (1,), np.float32)
+        self.action_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        self.episode += 1
+        self.task = TASKS[self.tasks[self.episode % len(self.tasks)]]
+        self.index = 0
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        self.index += 1
+        return np.zeros(1, np.float32), 7.0, False, self.index == len(self.frames) - 1, {}
+
+    def render(self):
+        return self.frames[self.index]
+
+
+def test_the_reward_is_the_models_signal_of_the_rendered_frames(weights):
+    frames = np.random.default_rng(0).integers(0, 256, (6, 64, 64, 3), dtype=np.uint8)
+    drawer, window = TASKS["drawer-open"], TASKS["window-close"]
+    model = ProgressModel(ModelConfig(architecture="clipft-tiny-p16-112", pretrained=weights), drawer.t1, drawer.t2)
+    env = ClipReward(
+        Frames(frames, ["drawer-open", "window-close"]), model, texts=lambda env: (env.task.t1, env.task.t2)
+    )
+    for texts in ((drawer.t1, drawer.t2), (window.t1, window.t2)):  # the second episode runs the other task
+        env.reset()
+        rewards, infos = [], []
+        for _ in range(len(frames) - 1):
+            _, reward, _, truncated, info = env.step(np.zeros(1))
+            rewards.append(reward)
+            infos.append(info)
+        assert truncated
+        expected = model.with_texts(*texts).score_episode(frames).signal[1:]
+        np.testing.assert_allclose(rewards, expected, rtol=1e-4, atol=1e-5)
+        assert all(info["env_reward"] == 7.0 for info in infos)
+    assert not np.allclose(expected, model.score_episode(frames).signal[1:])  # other texts, other reward
+
+
+def test_a_clip_reward_without_weights_is_refused():
+    with pytest.raises(ConfigError, match="--reward-model.pretrained"):
+        PPOConfig(reward="clip").validate()
+
+
+@pytest.mark.metaworld
+def test_ppo_trains_on_the_clip_reward_of_rendered_frames(weights, tmp_path, monkeypatch):
+    from clipft.baseline import ppo
+    from clipft.cli import main
+
+    seen = []
+    original = ClipReward.step
+
+    def step(self, action):
+        result = original(self, action)
+        seen.append((result[1], result[4]["env_reward"]))
+        return result
+
+    monkeypatch.setattr(ClipReward, "step", step)
+    output = tmp_path / "run"
+    arguments = ["baseline", "ppo", f"--output={output}", "--tasks=drawer-open", "--episodes=2", "--reward=clip"]
+    arguments += [f"--reward-model.pretrained={weights}", "--reward-image-size=64", "--episode-steps", "20"]
+    arguments += ["--envs=2", "--update_steps=40", "--epochs=2", "--substeps=2"]
+    assert main(arguments) == 0
+    assert len(seen) == 40
+    clip, metaworld = np.array(seen).T
+    assert np.all(np.abs(clip) <= 2) and not np.allclose(clip, metaworld)
+    assert ppo.load_policy(output / "policy.zip").clipft_meta["reward"] == "clip"
