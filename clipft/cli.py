@@ -55,7 +55,8 @@ commands:
             train (pairs/s beside the model-only forward+backward rate),
             eval (closed-loop control steps/s beside render+physics-only and encoder-only rates),
             ppo (PPO training environment steps/s beside the physics-only rate)
-            e.g. clipft bench collect; clipft bench train; clipft bench eval; clipft bench ppo
+            score (scoring frames/s beside the encoder-only rate)
+            e.g. clipft bench collect; clipft bench train; clipft bench eval; clipft bench ppo; clipft bench score
   score     a model as a progress signal: per-frame R1 - R2 and progress of a dataset, video or folder of frames
             e.g. clipft score outputs/demo/heldout/drawer-open --model.pretrained=local-dir:outputs/demo/run/export
                  clipft score episode.mp4 --task drawer-open --model.pretrained=local-dir:RUN/export --output outputs/score/x
@@ -297,7 +298,7 @@ def _info(argv: list[str]) -> int:
 
 def _bench(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
-        print("usage: clipft bench {collect,train,eval,ppo} [options]   (clipft bench collect --help)")
+        print("usage: clipft bench {collect,train,eval,ppo,score} [options]   (clipft bench collect --help)")
         return 0 if argv else 2
     from clipft import bench
 
@@ -306,6 +307,7 @@ def _bench(argv: list[str]) -> int:
         "train": bench.bench_train_main,
         "eval": bench.bench_eval_main,
         "ppo": bench.bench_ppo_main,
+        "score": bench.bench_score_main,
     }
     if argv[0] not in benchmarks:
         raise SystemExit(f"error: unknown benchmark {argv[0]!r}; available: {', '.join(benchmarks)}")

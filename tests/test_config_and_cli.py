@@ -172,6 +172,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
     assert [path.name for path in suites] == [
         "demo.yaml",
         "paper-sim.yaml",
+        "ppo-clip-reward.yaml",
         "rearrange-sim-ensemble.yaml",
         "rearrange-sim.yaml",
         "table4.yaml",

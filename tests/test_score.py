@@ -200,3 +200,13 @@ def test_an_unknown_image_key_lists_the_datasets_keys(model_config, dataset, tmp
     code = main(["score", str(dataset), "--image-key", "observation.images.top", "--output", str(output)])
     assert code == 2 and not output.exists()
     assert "unknown image key 'observation.images.top'; its image keys: observation.image" in capsys.readouterr().err
+
+
+def test_the_score_benchmark_reports_scoring_beside_the_encoder_only_rate():
+    from clipft.bench import measure_score
+
+    result = measure_score("clipft-tiny-p16-112", frames=8, batch_size=4)
+    assert result["frames"] == 8 and result["encoder_only_images_per_s"] > 0 and result["command_frames_per_s"] > 0
+    assert result["over_encoder_only"] == pytest.approx(
+        result["scoring_frames_per_s"] / result["encoder_only_images_per_s"]
+    )
