@@ -210,3 +210,49 @@ def test_the_score_benchmark_reports_scoring_beside_the_encoder_only_rate():
     assert result["over_encoder_only"] == pytest.approx(
         result["scoring_frames_per_s"] / result["encoder_only_images_per_s"]
     )
+
+
+def test_a_video_stored_image_key_of_a_lerobot_dataset_is_decoded_by_episode(model_config, tmp_path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from clipft.score.sources import open_source
+
+    features = {
+        "observation.images.top": {"dtype": "video", "shape": (32, 32, 3), "names": ["height", "width", "channel"]},
+        "observation.images.side": {"dtype": "video", "shape": (32, 32, 3), "names": ["height", "width", "channel"]},
+        "observation.state": {"dtype": "float32", "shape": (1,), "names": None},
+    }
+    root = tmp_path / "videos"
+    dataset = LeRobotDataset.create(repo_id="local/videos", fps=10, root=root, features=features, use_videos=True)
+    for episode in range(2):
+        for index in range(6):
+            frame = np.full((32, 32, 3), 20 * index + 100 * episode, np.uint8)
+            dataset.add_frame(
+                {
+                    "observation.images.top": frame,
+                    "observation.images.side": 255 - frame,
+                    "observation.state": np.array([index], np.float32),
+                    "task": "move",
+                }
+            )
+        dataset.save_episode()
+    dataset.finalize()
+    with pytest.raises(SourceError, match="several image keys; choose one with --image-key"):
+        open_source(str(root))
+    episodes = list(open_source(str(root), "observation.images.top").episodes())
+    assert [episode.index for episode in episodes] == [0, 1]
+    for episode in episodes:
+        expected = 20 * np.arange(6) + 100 * episode.index
+        assert episode.frames.shape == (6, 32, 32, 3) and episode.y is None
+        np.testing.assert_allclose(episode.frames[:, 16, 16].mean(axis=1), expected, atol=8)  # lossy video
+    result = score(
+        ScoreConfig(
+            source=str(root),
+            image_key="observation.images.top",
+            model=model_config,
+            task="drawer-open",
+            output=str(tmp_path / "out"),
+        ),
+        progress_factory=Progress(),
+    )
+    assert result.summary["frames"] == 12 and result.summary["correlated_with"] == "frame order"

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 import torch.nn.functional as functional
 
-from clipft.control.clip_scorer import ClipScorer
+from clipft.control.clip_scorer import ClipScorer, preprocess_images
 from clipft.models import ModelConfig
 from clipft.train.loss import similarity_difference
 
@@ -85,14 +85,31 @@ class ProgressModel:
         return self.scorer.text_features
 
     def encode(self, images: np.ndarray) -> torch.Tensor:
-        """(N, E) image features of (N, H, W, 3) uint8 images, ``batch_size`` images per forward."""
+        """(N, E) image features of (N, H, W, 3) uint8 images, ``batch_size`` images per forward.
+
+        The next batch is cropped and resized in a background thread while the model encodes the
+        current one (PIL's resize and torch's forward both release the GIL), as a DataLoader
+        worker would: on a tiny model the resize costs about a third of the forward.
+        """
         if images.ndim != 4 or images.shape[-1] != 3 or images.dtype != np.uint8:
             raise ValueError(f"images must be a (N, H, W, 3) uint8 array, got {images.dtype} {images.shape}")
-        parts = [
-            self.scorer.encode(images[start : start + self.batch_size])
-            for start in range(0, len(images), self.batch_size)
-        ]
-        return torch.cat(parts) if parts else torch.zeros((0, self.text_features.shape[1]))
+        if len(images) <= self.batch_size:
+            return self.scorer.encode(images)
+        from concurrent.futures import ThreadPoolExecutor
+
+        def preprocess(start: int) -> torch.Tensor:
+            return preprocess_images(images[start : start + self.batch_size], self.scorer.image_size, self.scorer.crop)
+
+        starts = list(range(0, len(images), self.batch_size))
+        parts = []
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="clipft-score") as pool:
+            pending = pool.submit(preprocess, starts[0])
+            for following in [*starts[1:], None]:
+                pixels = pending.result()
+                if following is not None:
+                    pending = pool.submit(preprocess, following)
+                parts.append(self.scorer.encode_pixels(pixels))
+        return torch.cat(parts)
 
     def signal_of_features(self, features_now: torch.Tensor, features_before: torch.Tensor) -> np.ndarray:
         """(K,) R1 - R2 of K feature pairs."""

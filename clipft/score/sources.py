@@ -38,7 +38,8 @@ class Episode:
 
 
 class DatasetSource:
-    """A LeRobot v3.0 dataset folder whose image key is stored as images (PNG/JPEG in the parquet files)."""
+    """A LeRobot v3.0 dataset folder: an image key stored as images (PNG/JPEG in the parquet files) or as
+    video (LeRobot's mp4 files, each episode a time range of one file, decoded here with PyAV)."""
 
     kind = "dataset"
 
@@ -59,13 +60,14 @@ class DatasetSource:
             image_key = images[0]
         if image_key not in images:
             raise SourceError(f"dataset {root}: unknown image key {image_key!r}; its image keys: {', '.join(images)}")
-        if features[image_key]["dtype"] == "video":
-            raise SourceError(
-                f"dataset {root}: image key {image_key!r} is stored as video; clipft score reads datasets stored "
-                f"as images (use_videos=False); image-stored keys here: "
-                f"{', '.join(key for key in images if features[key]['dtype'] == 'image') or 'none'}"
-            )
         self.image_key = image_key
+        self.video = features[image_key]["dtype"] == "video"
+        self.fps = float(info.get("fps") or 0)
+        self.video_path = info.get("video_path")
+        if self.video and (not self.video_path or self.fps <= 0):
+            raise SourceError(
+                f"dataset {root}: {image_key!r} is a video key, but meta/info.json has no video_path or fps"
+            )
         self.has_y = "y" in features
         self.files = sorted((root / "data").glob("chunk-*/file-*.parquet"))
         if not self.files:
@@ -86,7 +88,9 @@ class DatasetSource:
         """The dataset's episodes in order of episode_index (frames ordered by frame_index)."""
         import pyarrow.parquet as parquet
 
-        columns = ["episode_index", "frame_index"] + (["y"] if self.has_y else [])
+        columns = (
+            ["episode_index", "frame_index"] + (["y"] if self.has_y else []) + (["timestamp"] if self.video else [])
+        )
         table = {column: [] for column in columns}
         for file in self.files:
             part = parquet.read_table(file, columns=columns)
@@ -98,20 +102,68 @@ class DatasetSource:
         if limit:
             wanted = wanted[:limit]
         cells = []
-        for file in self.files:  # images of the wanted episodes only, decoded below one episode at a time
+        for file in [] if self.video else self.files:  # the wanted episodes' images, decoded one episode at a time
             part = parquet.read_table(file, columns=[self.image_key, "episode_index"])
             keep = np.isin(np.asarray(part.column("episode_index").to_pylist()), wanted)
             cells += [
                 cell if chosen else None
                 for cell, chosen in zip(part.column(self.image_key).to_pylist(), keep, strict=True)
             ]
+        videos = self._episode_videos() if self.video else {}
         for episode in wanted:
             rows = order[episode_of[order] == episode]
-            frames = np.stack([_decode_cell(cells[row], self.root, self.image_key) for row in rows])
+            if self.video:
+                timestamps = [float(table["timestamp"][row]) for row in rows]
+                frames = self._video_frames(*videos[episode], timestamps)
+            else:
+                frames = np.stack([_decode_cell(cells[row], self.root, self.image_key) for row in rows])
             y = None
             if self.has_y:
                 y = np.asarray([float(np.asarray(table["y"][row]).reshape(-1)[0]) for row in rows])
             yield Episode(episode, frames, np.asarray(table["frame_index"])[rows], y)
+
+    def _episode_videos(self) -> dict[int, tuple[Path, float]]:
+        """episode_index -> (its video file, the time in that file where the episode starts), from meta/episodes."""
+        import pyarrow.parquet as parquet
+
+        prefix = f"videos/{self.image_key}/"
+        columns = ["episode_index", prefix + "chunk_index", prefix + "file_index", prefix + "from_timestamp"]
+        result = {}
+        for file in sorted((self.root / "meta" / "episodes").glob("chunk-*/file-*.parquet")):
+            for row in parquet.read_table(file, columns=columns).to_pylist():
+                path = self.video_path.format(
+                    video_key=self.image_key, chunk_index=row[columns[1]], file_index=row[columns[2]]
+                )
+                result[row["episode_index"]] = (self.root / path, float(row[columns[3]]))
+        return result
+
+    def _video_frames(self, path: Path, start: float, timestamps: list[float]) -> np.ndarray:
+        """The frames at ``start + timestamp`` of a LeRobot video file (nearest frame within half a frame)."""
+        import av
+
+        wanted = [start + timestamp for timestamp in timestamps]
+        tolerance = 0.5 / self.fps
+        found: dict[int, np.ndarray] = {}
+        try:
+            with av.open(str(path)) as container:
+                stream = container.streams.video[0]
+                container.seek(int(max(wanted[0] - tolerance, 0) / stream.time_base), stream=stream, backward=True)
+                for frame in container.decode(stream):
+                    if frame.time is None or frame.time < wanted[0] - tolerance:
+                        continue
+                    if frame.time > wanted[-1] + tolerance:
+                        break
+                    found[round((frame.time - start) * self.fps)] = frame.to_ndarray(format="rgb24")
+        except (av.FFmpegError, IndexError) as error:
+            raise SourceError(f"dataset {self.root}: video {path} cannot be decoded ({error})") from error
+        keys = [round(timestamp * self.fps) for timestamp in timestamps]
+        missing = [timestamp for timestamp, key in zip(timestamps, keys, strict=True) if key not in found]
+        if missing:
+            raise SourceError(
+                f"dataset {self.root}: video {path} has no frame at {len(missing)} of the episode's timestamps "
+                f"(first: {start + missing[0]:.3f} s)"
+            )
+        return np.stack([found[key] for key in keys])
 
 
 def _decode_cell(cell, root: Path, key: str) -> np.ndarray:
