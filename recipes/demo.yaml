@@ -1,8 +1,9 @@
 # Run: clipft train recipes/demo.yaml --resume   (part of `clipft demo` / `make demo`)
-# clipft's tiny ViT from scratch on the demo's drawer-open data, with tie pairs (not the paper's):
-# 32 moves of the arm alone per step, from the controller's own moves, whose R1 - R2 is driven to
-# 0 (loss + 100 x mean((R1 - R2)^2)), so that the paper's controller is not misled far from the
-# handle. Held-out A and the move signal measure are logged in metrics.jsonl (docs/signal.md).
+# clipft's tiny ViT from scratch on the demo's drawer-open data, not the paper's sampling: frame
+# groups of 8 (the paper's loss on every pair inside a group) and tie pairs, 32 moves of the arm
+# alone per step from the controller's own moves, whose R1 - R2 is driven to 0 (loss + 100 x
+# mean((R1 - R2)^2)), so that the paper's controller is not misled far from the handle. Held-out A
+# and the move signal measure are logged in metrics.jsonl (docs/signal.md).
 output: outputs/demo/run
 model:
   architecture: clipft-tiny-p16-112
@@ -14,6 +15,7 @@ data:
   validation_pairs: 1000
   augment_shift: 8
   augment_brightness: 0.1
+  group_size: 8
   move_datasets:
   - outputs/demo/moves/drawer-open
   tie_pairs: 32
@@ -21,7 +23,7 @@ data:
   validation_moves:
   - outputs/demo/moves-heldout/drawer-open
 steps: 400
-pairs_per_step: 64
+pairs_per_step: 32
 learning_rate: 0.0005
 weight_decay: 0.1
 warmup_steps: 40
