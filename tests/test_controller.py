@@ -148,21 +148,6 @@ def test_one_generator_per_trial_makes_random_moves_independent_of_the_batch():
         first_moves(2, [np.random.default_rng(0)])
 
 
-def test_momentum_steps_along_the_bias_corrected_average_of_the_probes():
-    control = controller(approach=False, rmsprop=False, momentum=0.5)
-    zero = np.zeros((1, 3))
-    control.reset(zero, zero)
-    control.step(np.zeros(1), zero, zero)  # t = 1: random
-    first = np.array([[0.01, -0.01, 0.0]])
-    command = control.step(np.array([0.002]), first, zero)  # t = 2: dV = [0.2, -0.2, 0]
-    np.testing.assert_allclose(command[0], [0.2, -0.2, 0.0])  # one probe: the average is that probe
-    control.step(np.zeros(1), first, zero)  # t = 3: random (no move here)
-    second = first + np.array([[0.01, 0.01, 0.0]])
-    command = control.step(np.array([0.004]), second, zero)  # t = 4: dV = [0.4, 0.4, 0]
-    # m = 0.5 (0.5 dV1) + 0.5 dV2, bias-corrected by 1 - 0.5^2: (dV1 + 2 dV2) / 3
-    np.testing.assert_allclose(command[0], ([0.2, -0.2, 0.0] + 2 * np.array([0.4, 0.4, 0.0])) / 3)
-
-
 def commands(**changes) -> np.ndarray:
     """Eight commands of one trial on a small random signal (dV unclipped), each move 1 cm per unit."""
     control = controller(approach=False, **changes)
@@ -174,13 +159,6 @@ def commands(**changes) -> np.ndarray:
         robot = robot + 0.01 * command
         out.append(command)
     return np.array(out)
-
-
-def test_momentum_zero_is_the_paper_step_and_one_is_rejected():
-    np.testing.assert_array_equal(commands(momentum=0.0), commands())
-    assert not np.allclose(commands(momentum=0.8), commands())
-    with pytest.raises(ValueError, match="momentum must be in"):
-        ControllerConfig(momentum=1.0).validate()
 
 
 def test_probe_counts_compare_the_signal_sign_with_the_true_progress():
@@ -225,14 +203,13 @@ def test_follow_repeats_a_gradient_move_that_read_positive_and_probes_after_one_
     )
 
 
-def test_follow_off_is_the_papers_alternation_and_follow_with_momentum_is_rejected():
+def test_follow_off_is_the_papers_alternation_and_follow_without_random_moves_is_rejected():
     paper = commands()
     assert [set(np.abs(row).round(6).ravel()) == {0.2} for row in paper] == [True, False] * 4
     np.testing.assert_array_equal(commands(follow=False), paper)
     assert not np.allclose(commands(follow=True), paper)
-    for changes in ({"momentum": 0.5}, {"random_moves": False}):
-        with pytest.raises(ValueError, match="follow repeats gradient moves"):
-            ControllerConfig(follow=True, **changes).validate()
+    with pytest.raises(ValueError, match="follow repeats gradient moves"):
+        ControllerConfig(follow=True, random_moves=False).validate()
 
 
 def test_follow_reaches_the_goal_in_the_fake_world_and_fails_flipped():

@@ -44,10 +44,6 @@ class ControllerConfig:
     """Use the scorer's signal only while the end effector is within this distance (m) of the
     object; farther away the approach term alone steers (0: always, the paper). Not the paper's:
     a scorer that reads the arm's own motion as task progress misleads the search before contact."""
-    signal_threshold: float = 0.0
-    """Not the paper's: a scorer's signal smaller than this in magnitude (after signal_gain) is no signal (its
-    term of dV is 0, so a gradient move from it is no move). For a CLIP scorer the sign of a small
-    R1 - R2 is close to a coin flip; skipping those moves keeps the confident ones. 0: off."""
     approach: bool = True
     """Add the term that pulls the end effector to the object (eq. grad2)."""
     stuck_escape: bool = True
@@ -66,12 +62,6 @@ class ControllerConfig:
     """Alternate random and gradient moves (off: gradient moves only, estimated from the last move)."""
     min_displacement: float = 1e-9
     """Robot displacements below this count as no move (dV = 0 on that axis)."""
-    momentum: float = 0.0
-    """Not the paper's: step along the running average of the gradient estimates,
-    m = momentum m + (1 - momentum) dV (bias-corrected, as in Adam; with RMSprop this is Adam's
-    step). One random move is one probe of V along a random diagonal, and a scorer's sign is
-    wrong on some of them; the average of several probes points along the gradient itself.
-    0: the paper's (each gradient move uses the last probe alone)."""
     follow: bool = False
     """Not the paper's: read each gradient move's own signal (the paper discards it: the next move
     is random whatever it says). Where it says the move went towards T1 (the signal, summed over
@@ -81,7 +71,7 @@ class ControllerConfig:
     input, 2.5x on the box twin), and a scorer reads larger moves more reliably; a move stopped by
     a wall or an obstacle shows no change, reads 0 and ends the run.
     Trials then leave the lockstep's common phase; RMSprop's average is updated on gradient moves
-    only. Not with momentum. False: the paper's alternation."""
+    only. False: the paper's alternation."""
 
     def validate(self) -> None:
         if self.c <= 0 or self.alpha <= 0 or self.epsilon <= 0:
@@ -92,14 +82,8 @@ class ControllerConfig:
             raise ValueError(f"controller limits must be three positive numbers, got {self.limits}")
         if self.stuck_window < 1:
             raise ValueError("controller stuck_window must be >= 1")
-        if not 0 <= self.momentum < 1:
-            raise ValueError(f"controller momentum must be in [0, 1) (0: the paper's), got {self.momentum}")
-        if self.follow and (self.momentum or not self.random_moves):
-            raise ValueError(
-                "controller follow repeats gradient moves between random ones: it needs random_moves and momentum 0"
-            )
-        if self.signal_threshold < 0:
-            raise ValueError(f"controller signal_threshold must be >= 0 (0: off), got {self.signal_threshold}")
+        if self.follow and not self.random_moves:
+            raise ValueError("controller follow repeats gradient moves between random ones: it needs random_moves")
         if self.signal_radius < 0:
             raise ValueError(f"controller signal_radius must be >= 0 (0: off), got {self.signal_radius}")
 
@@ -143,8 +127,6 @@ class RandomizedController:
         self.v = np.zeros((self.trials, 3))
         self.robot_history = [self.robot_before.copy()]
         self.last_dv = np.zeros((self.trials, 3))
-        self.m = np.zeros((self.trials, 3))
-        self.gradient_updates = 0
         self.stuck = np.zeros(self.trials, dtype=bool)
         self.random_next = np.full(self.trials, self.config.random_moves)
         """Per trial: whether its next move is random (or, with ``follow``, a repeat of a gradient move)."""
@@ -182,15 +164,6 @@ class RandomizedController:
             dv = dv - divide_by_displacement(change, displacement, config.min_displacement)
         return np.clip(dv, -self.limits, self.limits)
 
-    def _averaged(self, dv: np.ndarray) -> np.ndarray:
-        """dV itself (momentum 0, the paper's), or the bias-corrected running average of the dV's."""
-        momentum = self.config.momentum
-        if momentum == 0:
-            return dv
-        self.gradient_updates += 1
-        self.m = momentum * self.m + (1 - momentum) * dv
-        return self.m / (1 - momentum**self.gradient_updates)
-
     def step(self, signal: np.ndarray, robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
         """The next command u (K, 3) given this step's signal (K,) or (K, 3) and positions (K, 3)."""
         config = self.config
@@ -200,8 +173,6 @@ class RandomizedController:
         if signal.ndim == 1:
             signal = signal[:, None]
         signal = config.signal_gain * signal
-        if config.signal_threshold > 0:
-            signal = np.where(np.abs(signal) >= config.signal_threshold, signal, 0.0)
         if config.signal_radius > 0:
             near = np.linalg.norm(robot - obj, axis=1) <= config.signal_radius
             signal = signal * near[:, None]
@@ -217,12 +188,11 @@ class RandomizedController:
         gradient_rows = ~(random_rows | follow_rows)
         command = np.zeros((self.trials, 3))
         if gradient_rows.any():
-            direction = self._averaged(dv)
             if config.rmsprop:
                 self.v = np.where(gradient_rows[:, None], config.beta * self.v + (1 - config.beta) * dv**2, self.v)
-                step = config.alpha * direction / (np.sqrt(self.v) + config.epsilon)
+                step = config.alpha * dv / (np.sqrt(self.v) + config.epsilon)
             else:
-                step = config.alpha * direction
+                step = config.alpha * dv
             command = np.where(gradient_rows[:, None], step, command)
         if random_rows.any():
             if isinstance(self.rng, np.random.Generator):
