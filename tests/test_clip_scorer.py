@@ -58,52 +58,23 @@ def test_preprocessing_matches_the_training_pipeline(scorer):
     torch.testing.assert_close(scorer.encode(image[None]), expected)
 
 
-def test_an_ensemble_signal_is_the_mean_of_its_members(scorer):
-    from clipft.control.clip_scorer import EnsembleScorer
-
-    torch.manual_seed(1)
-    other = ClipScorer(ModelConfig(architecture="clipft-tiny-p16-112"), "open a drawer", "close a drawer")
-    rng = np.random.default_rng(2)
-    first, second = (rng.integers(0, 256, (3, 224, 224, 3), dtype=np.uint8) for _ in range(2))
-    ensemble = EnsembleScorer([scorer, other], name="two")
-    assert ensemble.name == "two" and ensemble.members == [scorer, other]
-    ensemble.reset(Seen(first))
-    signal = ensemble.signal(Seen(second))
-    alone = []
-    for member in (scorer, other):
-        member.reset(Seen(first))
-        alone.append(member.signal(Seen(second)))
-    assert not np.allclose(alone[0], alone[1])  # two different models
-    np.testing.assert_allclose(signal, (alone[0] + alone[1]) / 2, rtol=1e-6)
-    assert scorer.members == [scorer]
-    with pytest.raises(ValueError, match="at least two"):
-        EnsembleScorer([scorer])
-
-
-def test_a_column_with_an_ensemble_builds_an_ensemble_scorer():
-    from clipft.collect.config import ConfigError
-    from clipft.control.clip_scorer import EnsembleScorer
+def test_clip_columns_share_a_loaded_model_and_build_clip_scorers():
     from clipft.eval.config import EvalConfig, ScorerConfig
     from clipft.eval.evaluate import build_scorer, load_scorer_models
     from clipft.tasks import TASKS
 
     first = ModelConfig(architecture="clipft-tiny-p16-112")
-    second = ModelConfig(architecture="clipft-tiny-p32-224")
     columns = [
         ScorerConfig(name="one", kind="clip", model=first),
-        ScorerConfig(name="two", kind="clip", model=first, ensemble=[second]),
+        ScorerConfig(name="two", kind="clip", model=first, follow=True),
         ScorerConfig(name="Goal"),
     ]
     loaded = load_scorer_models(columns)
     assert sorted(loaded) == ["one", "two"] and loaded["one"][0] is loaded["two"][0]  # loaded once
     task = TASKS["box-rearrangement"]
     assert isinstance(build_scorer(columns[0], task, loaded), ClipScorer)
-    ensemble = build_scorer(columns[1], task, loaded)
-    assert isinstance(ensemble, EnsembleScorer) and [m.image_size for m in ensemble.members] == [112, 224]
+    assert build_scorer(columns[1], task, loaded).image_size == 112
     assert load_scorer_models(columns, {"two"}).keys() == {"two"}
-    bad = EvalConfig(tasks="box-rearrangement", scorers=[ScorerConfig(name="Goal", ensemble=[second])])
-    with pytest.raises(ConfigError, match="for kind clip only"):
-        bad.validate()
-    bad = EvalConfig(tasks="box-rearrangement", scorers=[ScorerConfig(kind="clip", ensemble=[ModelConfig("nope")])])
+    bad = EvalConfig(tasks="box-rearrangement", scorers=[ScorerConfig(kind="clip", model=ModelConfig("nope"))])
     with pytest.raises(ValueError, match="'nope' is not an open_clip architecture"):
         bad.validate()

@@ -172,7 +172,6 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
     assert [path.name for path in suites] == [
         "demo.yaml",
         "paper-sim.yaml",
-        "rearrange-sim-ensemble.yaml",
         "rearrange-sim.yaml",
         "table4.yaml",
         "tiny-finetune.yaml",
@@ -197,9 +196,6 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
         _parse_config(EvalConfig, [str(REPO / "eval" / "paper-sim.yaml"), "--shard=2/2"]).validate()
     demo = _parse_config(EvalConfig, [str(REPO / "eval" / "demo.yaml")])
     assert [scorer.kind for scorer in demo.scorers] == ["goal", "none", "clip"]
-    ensembles = _parse_config(EvalConfig, [str(REPO / "eval" / "rearrange-sim-ensemble.yaml")])
-    assert [len(scorer.models()) for scorer in ensembles.scorers] == [3, 3, 2]
-    assert len({model.pretrained for model in ensembles.scorers[0].models()}) == 3
 
 
 def test_demo_stages_are_valid_commands():

@@ -196,14 +196,12 @@ def test_clipft_run_drives_a_twin_and_writes_the_trial(tmp_path, capsys):
     assert record["success_any"] and record["robot"] == "clipft_sim_base" and len(record["distance"]) == 201
     assert (output / "distance.png").is_file()
     assert "chair-rearrangement on clipft_sim_base with Goal: success" in capsys.readouterr().out
-    # an ensemble column from the command line: two (untrained) CLIP models, their signals averaged
-    ensemble = ["--scorer.name=two", "--scorer.kind=clip", "--scorer.model.architecture=clipft-tiny-p16-112"]
-    ensemble.append("--scorer.ensemble=[{architecture: clipft-tiny-p32-224}]")
-    assert main([*argv, *ensemble, "--task=chair-rearrangement", "--steps=3", f"--output={output}-two"]) == 0
-    assert len(json.loads((tmp_path / "trial-two" / "trial.json").read_text())["distance"]) == 4
-    assert "chair-rearrangement on clipft_sim_base with two:" in capsys.readouterr().out
+    # a CLIP column from the command line: an untrained tiny model
+    clip = ["--scorer.name=tiny", "--scorer.kind=clip", "--scorer.model.architecture=clipft-tiny-p16-112"]
+    assert main([*argv, *clip, "--task=chair-rearrangement", "--steps=3", f"--output={output}-tiny"]) == 0
+    assert len(json.loads((tmp_path / "trial-tiny" / "trial.json").read_text())["distance"]) == 4
+    assert "chair-rearrangement on clipft_sim_base with tiny:" in capsys.readouterr().out
     for bad, message in [
-        (["--task=box-rearrangement", "--scorer.ensemble=[{architecture: clipft-tiny-p16-112}]"], "for kind clip only"),
         (["--task=drawer-open"], "chair-rearrangement or box-rearrangement"),
         (["--task=box-rearrangement", "--position=marker"], "needs --calibration"),
         (["--task=box-rearrangement", "--scorer.kind=ppo"], "MetaWorld only"),

@@ -264,39 +264,3 @@ def test_a_cropped_run_records_its_crop_and_the_scorer_sees_what_training_saw(da
         crop_and_resize(Image.fromarray(camera), [0, 0, 80, 64], 112)
     with pytest.raises(ModelError, match="left < right"):
         ModelConfig(image_crop=[5, 0, 5, 10]).validate()
-
-
-def test_an_ensemble_column_runs_trials_and_scores_the_mean_margin(datasets, tmp_path):
-    from clipft.control.clip_scorer import ClipScorer
-    from clipft.eval.config import ScorerConfig
-    from clipft.eval.evaluate import evaluate
-    from clipft.tasks import TASKS
-    from clipft.train.data import load_task_frames, sample_pairs
-    from clipft.train.loss import margin_correct, similarity_difference
-
-    models = []
-    for seed in (1, 2):
-        result = train(smoke_config(datasets, tmp_path / f"run{seed}", seed=seed), progress_factory=Progress())
-        models.append(ModelConfig(architecture="clipft-tiny-p16-112", pretrained=f"local-dir:{result.export}"))
-    suite = smoke_suite(
-        tmp_path / "eval-ensemble",
-        [ScorerConfig(name="both", kind="clip", model=models[0], ensemble=[models[1]])],
-        steps=4,
-        text_accuracy_datasets=[datasets[0]],
-        text_accuracy_pairs=200,
-    )
-    results = evaluate(suite, progress_factory=Progress())
-    assert results["complete"] and results["success"]["drawer-open"]["both"]["trials"] == 2
-    assert len(results["model_cards"]) == 2  # the table is recorded in both models' cards
-    # A of the column: the sign of the members' mean margin on the same held-out pairs
-    (frames,) = load_task_frames([datasets[0]], 112, ["drawer-open"])
-    _, first, second = sample_pairs([frames], 200, torch.Generator().manual_seed(suite.seed))
-    margins = []
-    for model in models:
-        scorer = ClipScorer(model, TASKS["drawer-open"].t1, TASKS["drawer-open"].t2)
-        features = scorer.encode_pixels(frames.images)
-        margins.append(similarity_difference(features[first], features[second], scorer.text_features))
-    accuracy = [float(margin_correct(m, frames.y[first], frames.y[second]).double().mean()) for m in margins]
-    expected = float(margin_correct((margins[0] + margins[1]) / 2, frames.y[first], frames.y[second]).double().mean())
-    assert expected not in accuracy  # neither member alone would give the column's figure
-    assert results["text_accuracy"]["drawer-open"]["both"] == pytest.approx(expected)

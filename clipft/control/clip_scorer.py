@@ -1,7 +1,7 @@
 """The CLIP scorer: R1 - R2 = cos(h[t] - h[t-1], g1) - cos(h[t] - h[t-1], g2) for K trials at once.
 
 Any open_clip model or checkpoint (zero-shot or fine-tuned) loads through the same code as
-training (``clipft.models``); an :class:`EnsembleScorer` averages the signals of several. Each
+training (``clipft.models``). Each
 camera image is encoded once (h[t] is kept as the next step's h[t-1]), all K images of a step go
 through one batched forward, and the two prompts are encoded once per scorer. Images get exactly the training preprocessing: PIL bicubic
 resize to the model's input size, then open_clip's normalisation.
@@ -57,11 +57,6 @@ class ClipScorer:
         batch = normalise_images(pixels, self.mean, self.std).to(self.device)
         return self.model.encode_image(batch).float().cpu()
 
-    @property
-    def members(self) -> list[ClipScorer]:
-        """The models behind the signal: this one (an :class:`EnsembleScorer` has several)."""
-        return [self]
-
     def reset(self, observation) -> None:
         self._before = self.encode(observation.images)
 
@@ -71,29 +66,3 @@ class ClipScorer:
         margin = similarity_difference(now, self._before, self.text_features)
         self._before = now
         return margin.numpy().astype(np.float64)
-
-
-class EnsembleScorer:
-    """Several CLIP scorers as one (clipft's, not the paper's): the signal is the mean of their R1 - R2.
-
-    Each member keeps its own text features, input size and crop, and sees the same camera images.
-    Only where the members misread different moves does the mean have the true sign more often; on
-    the rearrangement twins the recipe's models trained at three seeds mostly misread the same ones
-    (README, "Ensembles").
-    """
-
-    needs_images = True
-
-    def __init__(self, members: list[ClipScorer], name: str | None = None):
-        if len(members) < 2:
-            raise ValueError(f"an ensemble needs at least two scorers, got {len(members)}")
-        self.members = list(members)
-        self.name = name or " + ".join(member.name for member in members)
-
-    def reset(self, observation) -> None:
-        for member in self.members:
-            member.reset(observation)
-
-    def signal(self, observation) -> np.ndarray:
-        """The members' mean R1 - R2 per trial, (K,)."""
-        return np.mean([member.signal(observation) for member in self.members], axis=0)

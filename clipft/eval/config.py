@@ -24,10 +24,6 @@ class ScorerConfig:
     ppo: the paper's PPO baseline, a policy from clipft baseline ppo acting instead of the controller."""
     model: ModelConfig = field(default_factory=ModelConfig)
     """For kind clip: the model (e.g. pretrained: local-dir:outputs/runs/tiny-multitask/export)."""
-    ensemble: list[ModelConfig] = field(default_factory=list)
-    """For kind clip: more models scored beside ``model`` (clipft's, not the paper's). The column's signal is
-    the mean of their R1 - R2, each model with its own text features, and its text accuracy A is that of the
-    mean margin. E.g. one recipe trained at several seeds (eval/rearrange-sim-ensemble.yaml)."""
     policy: str = ""
     """For kind ppo: the saved policy (e.g. outputs/runs/ppo-multitask/policy.zip)."""
     signal_radius: float | None = None
@@ -40,14 +36,10 @@ class ScorerConfig:
     as in training, from each trial's own generator."""
 
     def models(self) -> list[ModelConfig]:
-        """The column's CLIP models: ``model``, then its ``ensemble`` (none unless kind is clip)."""
-        return [self.model, *self.ensemble] if self.kind == "clip" else []
+        """The column's CLIP model, as a list (empty unless kind is clip)."""
+        return [self.model] if self.kind == "clip" else []
 
     def validate_models(self) -> None:
-        if self.ensemble and self.kind != "clip":
-            raise ConfigError(
-                f"scorer {self.name!r}: ensemble lists CLIP models beside model, for kind clip only (got kind {self.kind})"
-            )
         for model in self.models():
             model.validate()
 

@@ -59,7 +59,7 @@ def trial_variation(seed: int, trial: int, task: TaskSpec | None = None) -> Vari
 
 def load_scorer_models(scorers: list[ScorerConfig], names: set[str] | None = None) -> dict[str, list]:
     """The loaded models (``load_model``) of each CLIP column (of ``names``, if given), by column name:
-    ``model`` first, then its ensemble. A model that several columns use is loaded once."""
+    a list holding the column's one model. A model that several columns use is loaded once."""
     from clipft.models import load_model
 
     cache: dict[str, tuple] = {}
@@ -79,13 +79,10 @@ def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
         scorer = GoalScorer(scalar=task.goal_signal == "scalar") if config.kind == "goal" else NullScorer()
         scorer.name = config.name
         return scorer
-    from clipft.control.clip_scorer import ClipScorer, EnsembleScorer
+    from clipft.control.clip_scorer import ClipScorer
 
-    members = [
-        ClipScorer(model, task.t1, task.t2, name=config.name, loaded=models)
-        for model, models in zip(config.models(), loaded[config.name], strict=True)
-    ]
-    return members[0] if len(members) == 1 else EnsembleScorer(members, name=config.name)
+    (models,) = loaded[config.name]
+    return ClipScorer(config.model, task.t1, task.t2, name=config.name, loaded=models)
 
 
 def _done_trials(path: Path) -> dict[tuple[str, str], set[int]]:
@@ -584,8 +581,8 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
         if scorer_config.kind != "clip":
             continue
         for task in tasks:
-            margins = []  # R1 - R2 of each pair, per member of the column (an ensemble has several)
-            members = build_scorer(scorer_config, task, loaded).members
+            margins = []  # R1 - R2 of each pair of the column's model
+            members = [build_scorer(scorer_config, task, loaded)]
             for model, member in zip(scorer_config.models(), members, strict=True):
                 key = (task.name, member.image_size, tuple(member.crop or ()))
                 try:
