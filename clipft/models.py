@@ -25,7 +25,7 @@ class ModelConfig:
     """Which open_clip model to fine-tune, from which weights, and which parts to train."""
 
     architecture: str = "clipft-tiny-p16-112"
-    """open_clip architecture name (ViT-B-32, ...) or one of clipft's: clipft-tiny-p16-112, clipft-tiny-p16-160, clipft-tiny-p32-224, clipft-tiny-p16-224."""
+    """open_clip architecture name (ViT-B-32, ...) or one of clipft's: clipft-tiny-p16-112, clipft-tiny-p16-160, clipft-tiny-p32-224."""
     pretrained: str = ""
     """Initial weights: an open_clip tag (openai), hf-hub:ORG/NAME, local-dir:DIR, a checkpoint file, or empty for random init."""
     lock_image: bool = False

@@ -10,13 +10,16 @@ def test_tiny_architectures_are_registered_with_open_clip():
     for name, size in (
         ("clipft-tiny-p16-112", 112),
         ("clipft-tiny-p32-224", 224),
-        ("clipft-tiny-p16-224", 224),
         ("clipft-tiny-p16-160", 160),
     ):
         model, config, image_size, tokenizer = load_model(ModelConfig(architecture=name))
         parameters = sum(parameter.numel() for parameter in model.parameters())
         assert 7e6 < parameters < 10e6 and image_size == size and config["embed_dim"] == 128
         assert tokenizer(["open a drawer"]).shape == (1, 77)
+    import open_clip
+
+    clipft_architectures = sorted(name for name in open_clip.list_models() if name.startswith("clipft"))
+    assert clipft_architectures == ["clipft-tiny-p16-112", "clipft-tiny-p16-160", "clipft-tiny-p32-224"]
 
 
 @pytest.mark.parametrize("suffix", [".pt", ".safetensors"])
