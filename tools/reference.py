@@ -1,0 +1,269 @@
+"""Write docs/reference.md, every option of every ``clipft`` command, from the code that parses them.
+
+Commands parsed by draccus are read from their config dataclasses (field, type, default, the
+field's docstring, nested configs as dotted names); commands parsed by argparse from their parsers.
+
+    python tools/reference.py > docs/reference.md   # regenerate
+    python tools/reference.py --check               # exit 1 when docs/reference.md is not current
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import enum
+import functools
+import inspect
+import re
+import sys
+import textwrap
+import typing
+from collections.abc import Callable
+from pathlib import Path
+
+REPOSITORY = Path(__file__).resolve().parent.parent
+REFERENCE = REPOSITORY / "docs" / "reference.md"
+
+
+# ----------------------------------------------------------------------------- dataclass configs
+
+
+@functools.cache
+def docstrings_below(cls: type) -> dict[str, str]:
+    """{field: the string literal right below it} of a class body, read with ``ast`` from its source."""
+    try:
+        body = ast.parse(textwrap.dedent(inspect.getsource(cls))).body[0].body
+    except (OSError, TypeError):
+        return {}
+    found = {}
+    for statement, following in zip(body, body[1:], strict=False):
+        if (
+            isinstance(statement, ast.AnnAssign)
+            and isinstance(statement.target, ast.Name)
+            and isinstance(following, ast.Expr)
+            and isinstance(following.value, ast.Constant)
+            and isinstance(following.value.value, str)
+        ):
+            found[statement.target.id] = following.value.value
+    return found
+
+
+def field_docstring(owner: type, name: str) -> str:
+    """A field's docstring (or, failing that, its comment, as draccus' --help reads it), from the class
+    in ``owner``'s MRO that defines the field."""
+    from draccus.wrappers.docstring import get_attribute_docstring
+
+    for cls in owner.__mro__:
+        if name in getattr(cls, "__annotations__", {}):
+            text = docstrings_below(cls).get(name)
+            if text is None:
+                comments = get_attribute_docstring(cls, name)
+                text = comments.comment_inline or comments.comment_above
+            return " ".join(text.split())
+    return ""
+
+
+def is_choice_type(kind) -> bool:
+    """A draccus choice type (a LeRobot RobotConfig / TeleoperatorConfig: ``--robot.type=...``)."""
+    return isinstance(kind, type) and hasattr(kind, "get_known_choices")
+
+
+def type_name(kind) -> str:
+    """A readable annotation: ``float``, ``list[float]``, ``Literal['a', 'b']``, ``int | None``."""
+    if kind is type(None):
+        return "None"
+    if isinstance(kind, type) and not typing.get_args(kind):
+        return kind.__name__
+    return re.sub(r"\b(?:\w+\.)+(?=\w)", "", " ".join(repr(kind).split()))  # typing.Literal -> Literal
+
+
+def value_text(value) -> str:
+    """A default as a user would type it; dataclass instances show only what differs from their class."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        defaults = type(value)()
+        changed = [
+            f"{item.name}={getattr(value, item.name)!r}"
+            for item in dataclasses.fields(value)
+            if getattr(value, item.name) != getattr(defaults, item.name)
+        ]
+        return f"{type(value).__name__}({', '.join(changed)})"
+    if isinstance(value, list | tuple) and any(dataclasses.is_dataclass(item) for item in value):
+        return "[" + ", ".join(value_text(item) for item in value) + "]"
+    if isinstance(value, enum.Enum):
+        return repr(value.value)
+    if isinstance(value, Path):
+        return repr(str(value))
+    return repr(value)
+
+
+def cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def option_rows(config, prefix: str = "") -> list[list[str]]:
+    """Rows (option, type, default, meaning) of a config instance, nested dataclasses as dotted names."""
+    hints = typing.get_type_hints(type(config))
+    rows = []
+    for item in dataclasses.fields(config):
+        kind, value, name = hints[item.name], getattr(config, item.name), prefix + item.name
+        if dataclasses.is_dataclass(value) and not is_choice_type(kind):
+            rows += option_rows(value, name + ".")
+            continue
+        default = value.type if is_choice_type(kind) and hasattr(value, "type") else value_text(value)
+        shown_type = f"{type_name(kind)} (choice: --{name}.type)" if is_choice_type(kind) else type_name(kind)
+        rows.append(
+            [f"`{name}`", f"`{cell(shown_type)}`", f"`{cell(default)}`", cell(field_docstring(type(config), item.name))]
+        )
+    return rows
+
+
+def table(rows: list[list[str]], header=("option", "type", "default", "meaning")) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows])
+
+
+def config_section(title: str, usage: str, config_class: type, level: str = "##") -> str:
+    doc = " ".join((config_class.__doc__ or "").split("\n\n")[0].split())
+    return f"{level} {title}\n\n{doc}\n\n`{usage}`\n\n{table(option_rows(config_class()))}\n"
+
+
+# ----------------------------------------------------------------------------- argparse commands
+
+
+class _Captured(Exception):
+    def __init__(self, parser: argparse.ArgumentParser):
+        self.parser = parser
+
+
+def captured_parser(handler: Callable[[list[str]], int], argv: list[str]) -> argparse.ArgumentParser:
+    """The ArgumentParser a command handler builds, taken at its ``parse_args`` (nothing runs)."""
+    original = argparse.ArgumentParser.parse_args
+
+    def capture(self, *args, **kwargs):
+        raise _Captured(self)
+
+    argparse.ArgumentParser.parse_args = capture
+    try:
+        handler(argv)
+    except _Captured as captured:
+        return captured.parser
+    finally:
+        argparse.ArgumentParser.parse_args = original
+    raise RuntimeError(f"{handler.__name__} parsed no arguments")
+
+
+def argparse_section(title: str, parser: argparse.ArgumentParser) -> str:
+    rows = []
+    for action in parser._actions:  # argparse keeps no public list of its arguments
+        if isinstance(action, argparse._HelpAction):
+            continue
+        name = ", ".join(f"`{option}`" for option in action.option_strings) or f"`{action.dest}` (positional)"
+        if isinstance(action, argparse._StoreTrueAction):
+            kind = "switch"
+        elif action.nargs in ("+", "*"):
+            kind = f"list of {getattr(action.type, '__name__', 'str')}"
+        else:
+            kind = getattr(action.type, "__name__", "str")
+        if action.required or not action.option_strings:
+            default = "required"
+        else:
+            default = value_text(action.default)
+        rows.append([name, f"`{kind}`", f"`{cell(default)}`", cell(" ".join((action.help or "").split()))])
+    description = " ".join((parser.description or "").split("\n\n")[0].split())
+    usage = " ".join(parser.format_usage().split())
+    return f"## {title}\n\n{description}\n\n`{usage}`\n\n{table(rows)}\n"
+
+
+# ----------------------------------------------------------------------------- the page
+
+
+def render() -> str:
+    """The whole of docs/reference.md."""
+    from lerobot.robots import RobotConfig
+    from lerobot.teleoperators import TeleoperatorConfig
+
+    from clipft import cli
+    from clipft.baseline.config import PPOConfig
+    from clipft.collect.config import CollectConfig
+    from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.robots import config_robots, teleop
+    from clipft.robots.record import RecordConfig
+    from clipft.robots.run import RunConfig
+    from clipft.train.config import TrainConfig
+
+    sections = [
+        "# Command reference\n\n"
+        "Generated by `python tools/reference.py > docs/reference.md` from the config dataclasses and\n"
+        "argument parsers of `clipft`; `tests/test_reference.py` fails when this page is not current.\n"
+        "Do not edit it by hand. A YAML config takes the same keys as the flags (nested ones as\n"
+        "mappings); flags accept `--image-size 64` or `--image_size=64`, and switches may be bare.\n",
+        config_section("clipft collect", "clipft collect [CONFIG.yaml] [--option=value ...]", CollectConfig),
+        config_section("clipft train", "clipft train [CONFIG.yaml] [--option=value ...]", TrainConfig),
+        config_section("clipft eval", "clipft eval [SUITE.yaml] [--option=value ...]", EvalConfig),
+        "### clipft eval: one column (an item of `scorers`)\n\n"
+        + " ".join((ScorerConfig.__doc__ or "").split())
+        + "\n\n"
+        + table(option_rows(ScorerConfig()))
+        + "\n",
+        config_section("clipft baseline ppo", "clipft baseline ppo [CONFIG.yaml] [--option=value ...]", PPOConfig),
+        config_section("clipft run", "clipft run [CONFIG.yaml] [--option=value ...]", RunConfig),
+        config_section("clipft record", "clipft record [CONFIG.yaml] [--option=value ...]", RecordConfig),
+    ]
+    robot_classes = [
+        value
+        for value in vars(config_robots).values()
+        if isinstance(value, type) and issubclass(value, RobotConfig) and value is not RobotConfig
+    ]
+    sections.append(
+        "## Robot types (`--robot.type=...` of clipft run and clipft record)\n\n"
+        "clipft's own LeRobot robot types; any other installed LeRobot robot type works too, with its own options.\n"
+    )
+    for config_class in robot_classes:
+        choice = RobotConfig.get_choice_name(config_class)
+        usage = f"--robot.type={choice} --robot.<option>=value"
+        sections.append(config_section(f"`--robot.type={choice}`", usage, config_class, level="###"))
+    teleop_classes = [
+        value
+        for value in vars(teleop).values()
+        if isinstance(value, type) and issubclass(value, TeleoperatorConfig) and value is not TeleoperatorConfig
+    ]
+    sections.append(
+        "## Teleoperator types (`--teleop.type=...` of clipft record)\n\n"
+        "clipft's own; LeRobot's teleoperators (keyboard_rover, keyboard_ee, gamepad, ...) work too.\n"
+    )
+    for config_class in teleop_classes:
+        choice = TeleoperatorConfig.get_choice_name(config_class)
+        usage = f"--teleop.type={choice} --teleop.<option>=value"
+        sections.append(config_section(f"`--teleop.type={choice}`", usage, config_class, level="###"))
+    for name in ("merge-eval", "publish", "merge", "push", "info", "calibrate", "goal"):
+        sections.append(argparse_section(f"clipft {name}", captured_parser(cli.COMMANDS[name], [])))
+    for name in ("collect", "train", "eval", "ppo"):
+        sections.append(argparse_section(f"clipft bench {name}", captured_parser(cli.COMMANDS["bench"], [name])))
+    sections.append(
+        "## clipft demo\n\nNo options: it runs `datasets/demo.yaml`, `recipes/demo.yaml` and `eval/demo.yaml`.\n"
+    )
+    return "\n".join(sections)
+
+
+def check(path: Path = REFERENCE) -> bool:
+    """Whether ``path`` holds exactly what ``render()`` writes."""
+    return path.is_file() and path.read_text() == render()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--check", action="store_true", help="compare with docs/reference.md instead of printing")
+    args = parser.parse_args(argv)
+    if args.check:
+        if check():
+            return 0
+        print(f"{REFERENCE} is not current: run python tools/reference.py > docs/reference.md", file=sys.stderr)
+        return 1
+    sys.stdout.write(render())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(REPOSITORY))
+    sys.exit(main())
