@@ -138,7 +138,7 @@ REARRANGE_TASKS: dict[str, TaskSpec] = {
         controller_defaults=(("c", 0.02), ("approach", False), ("stuck_escape", False)),
         # follow: 5-cm probes (the speed clamp: read better than 2-cm ones) and 3-cm gradient moves (alpha;
         # with both 5 cm every move is a 5-cm diagonal and the reachable points form a lattice that can miss
-        # the 5-cm goal region); chosen on seeds 0-4 and confirmed on seeds 5-9 (README)
+        # the 5-cm goal region); chosen on seeds 0-4 and confirmed on seeds 5-9 (docs/experiments.md)
         follow_defaults=(("c", 0.05), ("alpha", 0.03)),
         eval_positions=5,
         eval_trials_per_position=6,

@@ -98,7 +98,7 @@ _CHAIR_XML = """
 # The box scene's corner4 camera looks down at 63 degrees from behind the arm's base, over the
 # whole workspace with the reference markers. The first view, (0, -0.22, 0.50) at 50 degrees,
 # looked at the workspace's front row past the base; its models read far moves of the box with
-# the wrong sign more often (README, "Robots beyond MetaWorld").
+# the wrong sign more often (docs/experiments.md, "The box twin's camera").
 _BOX_XML = """
 <mujoco model="box-rearrangement">
   <visual><global offwidth="640" offheight="640"/><quality offsamples="0"/></visual>
