@@ -45,13 +45,13 @@ def test_every_command_and_its_options_are_listed(page):
         if command not in ("baseline", "bench"):
             assert f"## clipft {command}\n" in page, command
     assert "## clipft baseline ppo\n" in page
-    for benchmark in ("collect", "train", "eval", "ppo"):
+    for benchmark in ("collect", "train", "eval", "ppo", "score"):
         assert f"## clipft bench {benchmark}\n" in page
     for name in ("tasks", "trials", "controller.follow", "controller.signal_radius", "text_accuracy_datasets"):
         assert f"| `{name}` |" in page, name
     assert "| `controller.momentum` |" not in page
-    assert len([line for line in page.splitlines() if line.startswith("| `controller.")]) == 2 * len(
+    assert len([line for line in page.splitlines() if line.startswith("| `controller.")]) == 3 * len(
         EvalConfig().controller.__dataclass_fields__
-    )  # the controller's fields, under clipft eval and clipft run
+    )  # the controller's fields, under clipft eval, clipft collect-moves and clipft run
     for robot in ("clipft_sim_arm", "clipft_sim_base", "mycobot_280", "clipft_ee_arm", "clipft_diff_drive"):
         assert f"### `--robot.type={robot}`" in page

@@ -187,9 +187,11 @@ def render() -> str:
     from clipft.baseline.config import PPOConfig
     from clipft.collect.config import CollectConfig
     from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.eval.moves import MovesConfig
     from clipft.robots import config_robots, teleop
     from clipft.robots.record import RecordConfig
     from clipft.robots.run import RunConfig
+    from clipft.score.config import ScoreConfig
     from clipft.train.config import TrainConfig
 
     sections = [
@@ -199,6 +201,7 @@ def render() -> str:
         "Do not edit it by hand. A YAML config takes the same keys as the flags (nested ones as\n"
         "mappings); flags accept `--image-size 64` or `--image_size=64`, and switches may be bare.\n",
         config_section("clipft collect", "clipft collect [CONFIG.yaml] [--option=value ...]", CollectConfig),
+        config_section("clipft collect-moves", "clipft collect-moves [CONFIG.yaml] [--option=value ...]", MovesConfig),
         config_section("clipft train", "clipft train [CONFIG.yaml] [--option=value ...]", TrainConfig),
         config_section("clipft eval", "clipft eval [SUITE.yaml] [--option=value ...]", EvalConfig),
         "### clipft eval: one column (an item of `scorers`)\n\n"
@@ -207,6 +210,7 @@ def render() -> str:
         + table(option_rows(ScorerConfig()))
         + "\n",
         config_section("clipft baseline ppo", "clipft baseline ppo [CONFIG.yaml] [--option=value ...]", PPOConfig),
+        config_section("clipft score", "clipft score SOURCE [CONFIG.yaml] [--option=value ...]", ScoreConfig),
         config_section("clipft run", "clipft run [CONFIG.yaml] [--option=value ...]", RunConfig),
         config_section("clipft record", "clipft record [CONFIG.yaml] [--option=value ...]", RecordConfig),
     ]
@@ -238,7 +242,7 @@ def render() -> str:
         sections.append(config_section(f"`--teleop.type={choice}`", usage, config_class, level="###"))
     for name in ("merge-eval", "publish", "merge", "push", "info", "calibrate", "goal"):
         sections.append(argparse_section(f"clipft {name}", captured_parser(cli.COMMANDS[name], [])))
-    for name in ("collect", "train", "eval", "ppo"):
+    for name in ("collect", "train", "eval", "ppo", "score"):
         sections.append(argparse_section(f"clipft bench {name}", captured_parser(cli.COMMANDS["bench"], [name])))
     sections.append(
         "## clipft demo\n\nNo options: it runs `datasets/demo.yaml`, `recipes/demo.yaml` and `eval/demo.yaml`.\n"
