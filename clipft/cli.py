@@ -6,11 +6,13 @@ instant. ``main(argv)`` takes a list so tests call it in-process.
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
 from clipft import __version__
+from clipft.collect.config import ConfigError
 
 USAGE = """usage: clipft <command> [CONFIG.yaml] [--flag value ...]
 
@@ -42,6 +44,8 @@ commands:
             e.g. clipft push outputs/datasets/window-open --repo-id ORG/clipft-window-open
   info      summarise a collected dataset (loaded with plain lerobot)
             e.g. clipft info outputs/datasets/window-open
+  repair    check a dataset file by file; keep its intact episodes and rebuild its metadata
+            e.g. clipft repair outputs/datasets/window-open --check
   run       one real-time trial of the controller on a LeRobot robot (a real arm or base, or a simulated twin)
             e.g. clipft run --robot.type=clipft_sim_base --task=chair-rearrangement --realtime=false
                  clipft run --robot.type=mycobot_280 --robot.port=/dev/ttyUSB0 --task=box-rearrangement --goal-file=goal.json
@@ -90,19 +94,101 @@ def _normalise_flags(argv: list[str], switches: set[str] = frozenset()) -> list[
     return result
 
 
-def _parse_config(config_class, argv: list[str]):
-    """Parse an optional leading YAML path plus flags into a typed config (draccus)."""
-    import draccus
+def _field_names(config_class) -> list[str]:
+    import dataclasses
 
+    return [field.name for field in dataclasses.fields(config_class)]
+
+
+def _close_matches(name: str, names: list[str]) -> str:
+    import difflib
+
+    matches = difflib.get_close_matches(name, names, n=2)
+    return f" (did you mean {' or '.join(matches)}?)" if matches else ""
+
+
+def _check_flags(config_class, argv: list[str], command: str) -> None:
+    """An unknown option is one line naming it and the closest accepted ones (argparse would print
+    the whole usage, draccus a traceback)."""
+    names = _field_names(config_class)
+    for argument in argv:
+        if argument.startswith("--") and argument not in ("--help", "-h"):
+            name = argument[2:].partition("=")[0].split(".")[0]
+            if name not in names:
+                raise ConfigError(
+                    f"unknown option --{name.replace('_', '-')}{_close_matches(name, names)}; "
+                    f"`clipft {command} --help` lists the accepted options"
+                )
+
+
+def _parse_config(config_class, argv: list[str]):
+    """Parse an optional leading YAML path plus flags into a typed config (draccus).
+
+    Whatever draccus refuses (a value of the wrong type, an unknown key, a file that is not
+    YAML) becomes a ConfigError: one line naming the option or key and what is accepted.
+    """
+    import draccus
+    from draccus.utils import DecodingError, ParsingError
+
+    command = _COMMAND_OF.get(config_class.__name__, "COMMAND")
     config_path = None
     if argv and not argv[0].startswith("-"):
         config_path = argv[0]
         argv = argv[1:]
         if not Path(config_path).is_file():
-            raise SystemExit(f"error: config file {config_path!r} does not exist")
-    return draccus.parse(
-        config_class=config_class, config_path=config_path, args=_normalise_flags(argv, _boolean_fields(config_class))
-    )
+            raise ConfigError(f"config file {config_path!r} does not exist; give a YAML file of `clipft {command}`")
+    argv = _normalise_flags(argv, _boolean_fields(config_class))
+    _check_flags(config_class, argv, command)
+    try:
+        return draccus.parse(config_class=config_class, config_path=config_path, args=argv)
+    except DecodingError as error:
+        where = ".".join(error.key_path)
+        message = str(error.message)
+        if message.startswith("The fields"):
+            unknown = message.split("`")[1] if "`" in message else message
+            nested = _nested_class(config_class, list(error.key_path))
+            accepted = _field_names(nested) if nested else []
+            first = unknown.split(",")[0].strip().strip("`")
+            raise ConfigError(
+                f"{config_path or 'config'}: unknown key {unknown}{' in ' + where if where else ''}"
+                f"{_close_matches(first, accepted)}; accepted keys: {', '.join(accepted)}"
+            ) from None
+        source = f"--{where.replace('_', '-')}" if where else (config_path or "config")
+        raise ConfigError(f"{source}: {message[:1].lower() + message[1:]}; see `clipft {command} --help`") from None
+    except ParsingError as error:
+        cause = error.__cause__
+        detail = str(cause).replace("\n", " ").split("  ")[0] if cause is not None else str(error)
+        mark = getattr(cause, "problem_mark", None)
+        position = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+        problem = getattr(cause, "problem", None) or detail
+        raise ConfigError(
+            f"config file {config_path} is not valid YAML ({position}{problem}); "
+            f"it must be a mapping of the options of `clipft {command}`"
+        ) from None
+
+
+def _nested_class(config_class, path: list[str]):
+    """The dataclass at ``path`` inside ``config_class`` (None when the path leaves dataclasses)."""
+    import dataclasses
+    import typing
+
+    current = config_class
+    for name in path:
+        hint = typing.get_type_hints(current).get(name)
+        if hint is None or not dataclasses.is_dataclass(hint):
+            return None
+        current = hint
+    return current
+
+
+_COMMAND_OF = {
+    "CollectConfig": "collect",
+    "TrainConfig": "train",
+    "EvalConfig": "eval",
+    "PPOConfig": "baseline ppo",
+    "RunConfig": "run",
+    "RecordConfig": "record",
+}
 
 
 def _collect(argv: list[str]) -> int:
@@ -292,6 +378,40 @@ def _info(argv: list[str]) -> int:
     return 0
 
 
+def _repair(argv: list[str]) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="clipft repair",
+        description="Check a clipft dataset file by file; keep its longest intact run of episodes and rebuild "
+        "LeRobot's metadata from them (then `clipft collect ... --resume` refills it to M).",
+    )
+    parser.add_argument("root", type=Path, help="a clipft dataset folder (OUTPUT/<task>)")
+    parser.add_argument("--check", action="store_true", help="only report what is wrong, change nothing")
+    args = parser.parse_args(argv)
+    from clipft.collect.integrity import inspect_dataset, repair_dataset
+
+    if not (args.root / "meta").is_dir():
+        raise ConfigError(f"{args.root} is not a dataset folder (no meta/); give OUTPUT/<task> of `clipft collect`")
+    inspection = inspect_dataset(args.root)
+    if inspection.ok:
+        print(f"{args.root}: intact, {inspection.kept_episodes} episodes, {inspection.kept_frames} samples")
+        return 0
+    for problem in inspection.problems:
+        print(f"{args.root}: {problem}")
+    if args.check:
+        print(f"repair with `clipft repair {args.root}` (keeps {inspection.kept_episodes} episodes)")
+        return 1
+    if inspection.kept_episodes == 0:
+        raise ConfigError(f"{args.root}: no episode is intact; remove it and collect it again")
+    repair = repair_dataset(args.root)
+    print(
+        f"repaired {args.root}: kept {repair.kept_episodes} episodes, {repair.kept_frames} samples; "
+        f"dropped {repair.dropped_episodes} episode(s); rewrote or removed {', '.join(repair.removed) or 'meta/info.json'}"
+    )
+    return 0
+
+
 def _bench(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print("usage: clipft bench {collect,train,eval,ppo} [options]   (clipft bench collect --help)")
@@ -375,6 +495,7 @@ COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "merge": _merge,
     "push": _push,
     "info": _info,
+    "repair": _repair,
     "run": _run,
     "record": _record,
     "calibrate": _calibrate,
@@ -420,16 +541,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: unknown command {command!r}; commands: {', '.join(COMMANDS)}\n", file=sys.stderr)
         print(USAGE, file=sys.stderr)
         return 2
-    from clipft.collect.config import ConfigError
     from clipft.tasks import TaskError
 
     private_datasets_cache()
     try:
         return COMMANDS[command](rest)
-    except (ConfigError, TaskError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    except _user_errors() as error:
+    except (ConfigError, TaskError, *_user_errors()) as error:
+        if os.environ.get("CLIPFT_DEBUG"):
+            raise  # CLIPFT_DEBUG=1: the traceback behind the one-line message
         print(f"error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -445,6 +564,7 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     errors: list[type[BaseException]] = [FileNotFoundError]
     for module, name in (
         ("clipft.collect.dataset", "MergeError"),
+        ("clipft.collect.integrity", "DatasetDamaged"),
         ("clipft.sim.metaworld_scene", "RenderBackendError"),
         ("clipft.models", "ModelError"),
         ("clipft.robots.fiducial", "FiducialError"),

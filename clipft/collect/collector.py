@@ -2,9 +2,11 @@
 
 For each task, behaviour rollouts are run over MetaWorld's task variations; a sample at step
 k is logged only when |y[k] - y[k-1]| > delta_y (y = -||target - handle||) until the dataset
-holds M samples. Each rollout is one LeRobot episode, saved as soon as it ends, so an
-interrupt (Ctrl-C, SIGTERM, an exception) loses at most the rollout in progress and leaves a
-finalized dataset; ``--resume`` continues it to exactly M samples. Rollout ``e`` is seeded by
+holds M samples. Each rollout is one LeRobot episode, saved into parquet files of its own
+that are closed as soon as it ends (``clipft.collect.integrity``), so an interrupt (Ctrl-C,
+SIGTERM, an exception) loses at most the rollout in progress and leaves a finalized dataset, and
+a kill (kill -9, out of memory, power cut) loses at most that rollout and the one being saved;
+``--resume`` repairs what a kill left and continues to exactly M samples. Rollout ``e`` is seeded by
 ``(seed, task, e)`` alone, so which rollouts exist is read back from the data
 (``rollout_episode``) and no rollout is ever stored twice.
 """
@@ -27,16 +29,19 @@ import numpy as np
 
 from clipft.collect.config import CollectConfig, ConfigError
 from clipft.collect.dataset import (
+    CLIPFT_META,
     DatasetMeta,
     create_dataset,
     load_samples,
     merge_datasets,
     open_dataset,
+    recover_merge,
     repo_id_for,
     sample_frame,
     sampled_image_statistics,
     write_card,
 )
+from clipft.collect.integrity import DatasetDamaged, inspect_dataset, repair_dataset, seal_episode
 from clipft.interrupt import StopRequest, supervise
 from clipft.tasks import TaskSpec
 
@@ -131,34 +136,38 @@ class EpisodeWriter:
 
     Rendering and physics run in the caller's thread while the previous rollout is PNG-encoded,
     summarised and written to parquet here; both release the GIL for most of their work, so
-    one collection process keeps two cores busy. At most ``depth`` finished rollouts wait.
+    one collection process keeps two cores busy. ``submit`` waits until the previous rollout is
+    saved and sealed, so a kill loses at most the rollout being saved and the one being run.
     """
 
     _DONE = object()
 
-    def __init__(self, dataset, on_saved: Callable[[int], None], depth: int = 2):
+    def __init__(self, dataset, on_saved: Callable[[int], None]):
         self.dataset = dataset
         self.on_saved = on_saved
         self.error: BaseException | None = None
-        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._queue: queue.Queue = queue.Queue()
         self._thread = threading.Thread(target=self._run, name="clipft-episode-writer", daemon=True)
         self._thread.start()
 
     def _run(self) -> None:
         while (frames := self._queue.get()) is not self._DONE:
-            if self.error is not None:
-                continue  # keep draining so submit() never blocks forever
             try:
-                for frame in frames:
-                    self.dataset.add_frame(frame)
-                self.dataset.save_episode()
-                self.on_saved(len(frames))
+                if self.error is None:
+                    for frame in frames:
+                        self.dataset.add_frame(frame)
+                    self.dataset.save_episode()
+                    seal_episode(self.dataset)
+                    self.on_saved(len(frames))
             except BaseException as error:  # surfaced to the caller by submit()/close()
                 self.error = error
                 if self.dataset.episode_buffer is not None and self.dataset.episode_buffer["size"] > 0:
                     self.dataset.clear_episode_buffer()
+            finally:
+                self._queue.task_done()
 
     def submit(self, frames: list[dict]) -> None:
+        self._queue.join()  # the previous rollout is on disk before this one is handed over
         if self.error is not None:
             raise RuntimeError("saving an episode failed") from self.error
         self._queue.put(frames)
@@ -234,6 +243,40 @@ def fill_dataset(
     return stored_rollouts(root)[0]
 
 
+def repair_for_resume(root: Path) -> None:
+    """Repair what a killed run left at ``root`` before ``--resume`` continues it.
+
+    Damage to the last episode only (what a kill leaves) is repaired and logged; a dataset
+    killed before its first episode was saved is removed (nothing was stored). Other damage
+    is refused with :class:`DatasetDamaged` (the file and the repair command), nothing written.
+    """
+    if not (root / CLIPFT_META).is_file():
+        if (root / "meta" / "info.json").is_file() and not any(root.glob("data/*/*.parquet")):
+            shutil.rmtree(root)  # killed while LeRobot was creating it
+            return
+        raise DatasetDamaged(
+            f"--resume: {root} is not a clipft dataset ({CLIPFT_META} is missing); choose another --output"
+        )
+    inspection = inspect_dataset(root)
+    if inspection.ok:
+        return
+    if not inspection.tail_only:
+        raise DatasetDamaged(inspection.message())
+    if inspection.kept_episodes == 0:
+        shutil.rmtree(root)
+        logging.getLogger(__name__).warning("%s: no episode had been saved; collecting it from the start", root)
+        return
+    repair = repair_dataset(root)
+    logging.getLogger(__name__).warning(
+        "%s was left unfinished (%s); kept %d episodes, %d samples; fixed %s",
+        root,
+        inspection.problems[0],
+        repair.kept_episodes,
+        repair.kept_frames,
+        ", ".join(repair.removed) or "meta/info.json",
+    )
+
+
 def _check_resumable(root: Path, task: TaskSpec, cfg: CollectConfig) -> None:
     meta = DatasetMeta.read(root)
     expected = DatasetMeta.for_task(task, cfg)
@@ -275,7 +318,7 @@ def _worker_main(jobs: list[ShardJob], cfg: CollectConfig, worker: int, event, q
     quiet_libraries()
     signal.signal(signal.SIGINT, lambda *_: event.set())  # the parent decides when to stop
     signal.signal(signal.SIGTERM, lambda *_: event.set())
-    stop = StopRequest(event)
+    stop = StopRequest(event, watch_parent=True)
     for job in jobs:
         if stop:
             break
@@ -336,14 +379,24 @@ def _collect_parallel(
 
 
 def _merge_leftover_shards(task: TaskSpec, root: Path, shard_folder: Path, target: int) -> None:
-    """Merge finalized worker shards (from this or an interrupted earlier run) into ``root``."""
+    """Merge worker shards (from this or an interrupted earlier run) into ``root``.
+
+    Shards of a killed run are repaired first; shards whose rollouts ``root`` already holds
+    (a run killed after merging, before removing them) are skipped.
+    """
+    recover_merge(root)
     if not shard_folder.exists():
         return
-    shards = sorted(
-        path
-        for path in shard_folder.iterdir()
-        if (path / "meta" / "clipft.json").exists() and stored_rollouts(path)[0] > 0
-    )
+    merged = stored_rollouts(root)[1]
+    shards = []
+    for path in sorted(shard_folder.iterdir()):
+        if not (path / "meta" / "clipft.json").exists() or not any(path.glob("data/*/*.parquet")):
+            continue
+        if not inspect_dataset(path).ok and repair_dataset(path).kept_episodes == 0:
+            continue
+        samples, rollouts = stored_rollouts(path)
+        if samples and not rollouts <= merged:
+            shards.append(path)
     if shards:
         sources = ([root] if root.exists() else []) + shards
         merge_datasets(sources, root, repo_id_for(task.name), samples_target=target)
@@ -361,12 +414,16 @@ def collect(cfg: CollectConfig, progress_factory=None) -> list[TaskResult]:
     shard_index, shard_count = cfg.shard_index_and_count()
     for task in tasks:
         root = cfg.task_root(task)
+        if cfg.resume:
+            recover_merge(root)
         if root.exists() and not cfg.resume:
             raise ConfigError(
                 f"{root} already exists; pass --resume to continue it up to M samples, or choose another --output"
             )
         if root.exists():
-            _check_resumable(root, task, cfg)
+            if (root / CLIPFT_META).is_file():
+                _check_resumable(root, task, cfg)
+            repair_for_resume(root)
     _check_render_backend(tasks[0], cfg)
 
     from tqdm import tqdm

@@ -430,7 +430,10 @@ def summarise(root: Path) -> str:
     """A human-readable summary of a dataset, loaded through plain lerobot (as users will)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    from clipft.collect.integrity import check_dataset
+
     meta = DatasetMeta.read(root)
+    check_dataset(root)
     dataset = LeRobotDataset(repo_id_for(meta.task), root=root)
     samples = load_samples(root, ["y", "y_previous", "success"])
     y = samples["y"].reshape(-1)
@@ -488,6 +491,7 @@ def merge_datasets(sources: list[Path], destination: Path, repo_id: str, samples
                     f"cannot merge: {source} and {seen[int(episode)]} both hold rollout {int(episode)} (the same shard twice?)"
                 )
             seen[int(episode)] = source
+    recover_merge(destination)
     staging = destination.with_name(destination.name + ".merging")
     if staging.exists():
         shutil.rmtree(staging)
@@ -499,4 +503,14 @@ def merge_datasets(sources: list[Path], destination: Path, repo_id: str, samples
         os.replace(destination, old)
     os.replace(staging, destination)
     if old.exists():
+        shutil.rmtree(old)
+
+
+def recover_merge(destination: Path) -> None:
+    """Undo a merge killed between its two renames: the previous ``destination`` comes back
+    (the merge itself is redone from the shards, which are removed only after it)."""
+    old = destination.with_name(destination.name + ".replaced")
+    if old.exists() and not destination.exists():
+        os.replace(old, destination)
+    elif old.exists():
         shutil.rmtree(old)

@@ -17,6 +17,7 @@ import torch
 
 from clipft.collect.config import ConfigError
 from clipft.collect.dataset import CLIPFT_META, IMAGE_KEY, DatasetMeta
+from clipft.collect.integrity import check_dataset
 
 
 @dataclass
@@ -92,6 +93,7 @@ def load_task_frames(
                 f"dataset {source}: no task texts ({CLIPFT_META} is missing); collect it with `clipft collect`"
             )
         meta = DatasetMeta.read(root)
+        check_dataset(root)  # a damaged file is one line naming it and the repair, not a decoding traceback
         if not meta.t1 or not meta.t2:
             raise ConfigError(f"dataset {source}: its metadata has no T1/T2 texts")
         if only_tasks and meta.task not in only_tasks:

@@ -1,0 +1,204 @@
+"""Durable datasets: every saved episode is complete on disk; damage is found, named and repaired.
+
+The datasets here are built with LeRobot from synthetic frames (no simulator); the kill -9 runs
+of collect, train and eval are ``make faults`` (scripts/fault_injection.py).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+
+import numpy as np
+import pyarrow.parquet as parquet
+import pytest
+
+from clipft.cli import main
+from clipft.collect.config import CollectConfig
+from clipft.collect.dataset import DatasetMeta, create_dataset, sample_frame
+from clipft.collect.integrity import DatasetDamaged, check_dataset, inspect_dataset, repair_dataset, seal_episode
+from clipft.tasks import resolve_tasks
+
+TASK = resolve_tasks("drawer-open")[0]
+EPISODE_LENGTHS = [5, 7, 4, 6]
+
+
+def frame(episode: int, step: int) -> dict:
+    image = np.full((32, 32, 3), (episode * 40 + step) % 256, dtype=np.uint8)
+    position = np.array([0.01 * step, 0.0, 0.0])
+    return sample_frame(
+        image=image,
+        state=np.append(position, 1.0),
+        action=np.zeros(4),
+        robot=position,
+        obj=position,
+        target=np.zeros(3),
+        y=-0.01 * step,
+        y_previous=-0.01 * (step - 1),
+        distance=0.01 * step,
+        success=False,
+        metaworld_success=False,
+        step=step,
+        episode=episode,
+        task=TASK.t1,
+    )
+
+
+def build(root, episodes=EPISODE_LENGTHS, finalize=True):
+    """A clipft dataset of synthetic episodes, saved as ``collect`` saves them (sealed after each)."""
+    dataset = create_dataset(root, TASK, 32)
+    DatasetMeta.for_task(TASK, CollectConfig(image_size=32, samples=sum(episodes))).write(root)
+    for episode, length in enumerate(episodes):
+        for step in range(1, length + 1):
+            dataset.add_frame(frame(episode, step))
+        dataset.save_episode()
+        seal_episode(dataset)
+    dataset.image_writer.stop()
+    dataset.image_writer = None
+    if finalize:
+        dataset.finalize()
+    return root
+
+
+def load(root):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    return LeRobotDataset("clipft/metaworld-drawer-open", root=root)
+
+
+def files(root, pattern="data/chunk-*/file-*.parquet"):
+    return sorted(root.glob(pattern))
+
+
+def truncate(path):
+    os.truncate(path, path.stat().st_size // 2)
+
+
+def test_every_saved_episode_is_complete_on_disk_without_finalize(tmp_path):
+    root = build(tmp_path / "ds", finalize=False)  # as a kill -9 after the last save leaves it
+    assert len(files(root)) == len(EPISODE_LENGTHS)
+    assert len(files(root, "meta/episodes/chunk-*/file-*.parquet")) == len(EPISODE_LENGTHS)
+    for path in files(root):
+        parquet.read_table(path)  # every footer written
+    assert inspect_dataset(root).ok
+    assert load(root).num_frames == sum(EPISODE_LENGTHS)
+
+
+def test_a_kill_while_saving_the_last_episode_is_repaired_to_the_intact_prefix(tmp_path):
+    root = build(tmp_path / "ds")
+    truncate(files(root)[-1])  # the data file of the episode being written
+    files(root, "meta/episodes/chunk-*/file-*.parquet")[-1].unlink()  # its metadata never flushed
+    orphan = root / "images" / "observation.image" / "episode-000004" / "frame-000000.png"
+    orphan.parent.mkdir(parents=True)
+    orphan.write_bytes(b"png")
+    inspection = inspect_dataset(root)
+    assert not inspection.ok and inspection.tail_only
+    assert (inspection.kept_episodes, inspection.kept_frames) == (3, sum(EPISODE_LENGTHS[:3]))
+    repair = repair_dataset(root)
+    assert (repair.kept_episodes, repair.kept_frames, repair.dropped_episodes) == (3, 16, 0)
+    assert not (root / "images").exists()
+    assert inspect_dataset(root).ok
+    info = json.loads((root / "meta" / "info.json").read_text())
+    assert (info["total_episodes"], info["total_frames"]) == (3, 16)
+    dataset = load(root)
+    assert dataset.num_frames == 16 and dataset.num_episodes == 3
+    assert int(dataset[15]["rollout_step"]) == EPISODE_LENGTHS[2]
+
+
+def test_a_saved_data_file_without_its_metadata_row_is_dropped(tmp_path):
+    root = build(tmp_path / "ds")
+    files(root, "meta/episodes/chunk-*/file-*.parquet")[-1].unlink()  # killed between the two closes
+    inspection = inspect_dataset(root)
+    assert inspection.tail_only and inspection.kept_episodes == 3
+    assert any("does not list" in problem for problem in inspection.problems)
+    repair_dataset(root)
+    assert len(files(root)) == 3 and load(root).num_episodes == 3
+
+
+def test_metadata_that_disagrees_with_the_data_is_rebuilt(tmp_path):
+    root = build(tmp_path / "ds")
+    info_path = root / "meta" / "info.json"
+    info = json.loads(info_path.read_text())
+    info["total_frames"] += 5
+    info_path.write_text(json.dumps(info))
+    (root / "meta" / "stats.json").write_text('{"observation.state": ')  # cut mid-write
+    inspection = inspect_dataset(root)
+    assert any("meta/info.json says 4 episodes and 27 samples" in problem for problem in inspection.problems)
+    assert any("meta/stats.json" in problem for problem in inspection.problems)
+    repair = repair_dataset(root)
+    assert repair.kept_episodes == 4 and inspect_dataset(root).ok
+    assert load(root).meta.stats["observation.state"]["max"][0] == pytest.approx(0.01 * max(EPISODE_LENGTHS))
+
+
+def test_damage_before_the_last_episode_is_named_and_not_taken_for_a_kill(tmp_path):
+    root = build(tmp_path / "ds")
+    damaged = files(root)[1]
+    truncate(damaged)
+    inspection = inspect_dataset(root)
+    assert not inspection.tail_only and inspection.kept_episodes == 1
+    with pytest.raises(DatasetDamaged) as error:
+        check_dataset(root)
+    message = str(error.value)
+    assert "data/chunk-000/file-001.parquet is truncated or unreadable (no parquet footer" in message
+    assert f"clipft repair {root}" in message and "keeps its first 1 episodes, 5 samples" in message
+
+
+def test_a_row_without_its_image_is_found(tmp_path):
+    root = build(tmp_path / "ds")
+    path = files(root)[2]
+    table = parquet.read_table(path)
+    images = table.column("observation.image").to_pylist()
+    images[1] = {"bytes": None, "path": None}
+    import pyarrow as pa
+
+    column = pa.array(images, type=table.schema.field("observation.image").type)
+    parquet.write_table(
+        table.set_column(table.schema.get_field_index("observation.image"), "observation.image", column), path
+    )
+    inspection = inspect_dataset(root)
+    assert any("file-002.parquet: episode 2 has 1 rows without an image" in p for p in inspection.problems)
+    assert inspection.kept_episodes == 2
+
+
+def error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert not any("Traceback" in line for line in err), err
+    lines = [line for line in err if line.startswith("error:")]
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def snapshot(root) -> dict:
+    return {str(path): path.read_bytes() for path in sorted(root.rglob("*")) if path.is_file()}
+
+
+def test_info_train_and_resume_on_a_damaged_dataset_name_the_file_and_write_nothing(tmp_path, capsys):
+    output = tmp_path / "datasets"
+    root = build(output / TASK.name)
+    truncate(files(root)[0])
+    before = snapshot(root)
+    assert main(["info", str(root)]) == 2
+    assert "file-000.parquet is truncated" in error_line(capsys)
+    run = tmp_path / "run"
+    assert main(["train", "--data.datasets", f"[{root}]", "--output", str(run), "--steps", "1"]) == 2
+    line = error_line(capsys)
+    assert "file-000.parquet is truncated" in line and f"clipft repair {root}" in line
+    resume = ["collect", "--task", TASK.name, "--image-size", "32", "--output", str(output), "--resume"]
+    assert main(resume) == 2
+    assert "file-000.parquet is truncated" in error_line(capsys)
+    assert snapshot(root) == before  # nothing written or repaired behind the user's back
+    assert not run.exists() or not any(run.iterdir())
+
+
+def test_clipft_repair_checks_then_repairs(tmp_path, capsys):
+    root = build(tmp_path / "ds")
+    truncate(files(root)[-1])
+    assert main(["repair", str(root), "--check"]) == 1
+    assert "file-003.parquet is truncated" in capsys.readouterr().out
+    assert main(["repair", str(root)]) == 0
+    assert "kept 3 episodes, 16 samples" in capsys.readouterr().out
+    assert main(["repair", str(root)]) == 0
+    assert "intact, 3 episodes" in capsys.readouterr().out
+    shutil.rmtree(root / "meta")
+    assert main(["repair", str(root)]) == 2
