@@ -202,3 +202,48 @@ def test_clipft_repair_checks_then_repairs(tmp_path, capsys):
     assert "intact, 3 episodes" in capsys.readouterr().out
     shutil.rmtree(root / "meta")
     assert main(["repair", str(root)]) == 2
+
+
+class FakeAccelerator:
+    """accelerate's checkpoint calls, single process; ``fail_after`` files simulates a kill mid-save."""
+
+    is_main_process = True
+
+    def __init__(self, fail_after: int | None = None):
+        self.fail_after = fail_after
+
+    def wait_for_everyone(self) -> None:
+        pass
+
+    def save_state(self, folder: str) -> None:
+        from pathlib import Path
+
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        for number in range(3):
+            if self.fail_after is not None and number >= self.fail_after:
+                raise KeyboardInterrupt("killed")  # stands in for a kill: nothing after this runs
+            (Path(folder) / f"part-{number}.bin").write_bytes(b"x" * 10)
+
+
+def test_a_checkpoint_killed_mid_save_is_never_taken_and_the_last_complete_one_survives(tmp_path):
+    from clipft.train.run_folder import latest_checkpoint, save_checkpoint
+
+    run = tmp_path / "run"
+    save_checkpoint(FakeAccelerator(), run, 5, keep=1)
+    with pytest.raises(KeyboardInterrupt):
+        save_checkpoint(FakeAccelerator(fail_after=1), run, 10, keep=1)
+    assert latest_checkpoint(run).name == "step-0000005"  # the partial step 10 is invisible
+    with pytest.raises(KeyboardInterrupt):
+        save_checkpoint(FakeAccelerator(fail_after=2), run, 5, keep=1)  # the same step saved again, killed
+    assert latest_checkpoint(run).name == "step-0000005" and len(list(latest_checkpoint(run).iterdir())) == 4
+    save_checkpoint(FakeAccelerator(), run, 10, keep=1)
+    assert [path.name for path in (run / "checkpoints").iterdir()] == ["step-0000010"]  # rotated, partials gone
+
+
+def test_resume_drops_the_metrics_logged_after_the_checkpoint(tmp_path):
+    from clipft.train.run_folder import trim_metrics
+
+    path = tmp_path / "metrics.jsonl"
+    path.write_text("".join(json.dumps({"step": step, "loss": 1.0}) + "\n" for step in range(1, 9)) + '{"step": 9, "lo')
+    trim_metrics(tmp_path, 5)
+    assert [json.loads(line)["step"] for line in path.read_text().splitlines()] == [1, 2, 3, 4, 5]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import re
 import shutil
 import zlib
@@ -119,9 +120,11 @@ def prepare_output(cfg: EvalConfig) -> Path:
             f"{output} already holds an evaluation; pass --resume to complete it, or choose another --output"
         )
     output.mkdir(parents=True, exist_ok=True)
-    with (output / "config.yaml").open("w") as stream:
+    temporary = output / "config.yaml.tmp"  # replaced in one rename: a kill never leaves half a config
+    with temporary.open("w") as stream:
         stream.write(f"# Repeat: clipft eval {output / 'config.yaml'}\n")
         draccus.dump(dataclasses.replace(cfg, resume=False), stream)
+    os.replace(temporary, output / "config.yaml")
     return output
 
 
@@ -268,11 +271,11 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
             return
         if records.frames:
             save_gif(gif_path(Path(cfg.output), batch.task, batch.scorer), records.frames)
-        with episodes_path.open("a") as stream:
-            for row, trial in enumerate(batch.trials):
-                stream.write(
-                    json.dumps(_episode_record(task, batch.scorer, trial, cfg.seed, steps, records, row)) + "\n"
-                )
+        lines = "".join(
+            json.dumps(_episode_record(task, batch.scorer, trial, cfg.seed, steps, records, row)) + "\n"
+            for row, trial in enumerate(batch.trials)
+        )
+        append_records(episodes_path, lines)
         on_done(len(batch.trials))
 
 
@@ -289,7 +292,9 @@ def _worker_main(cfg: EvalConfig, batches: list[TrialBatch], worker: int, event,
     torch.set_num_threads(1)  # the processes share the cores
     loaded = load_scorer_models(cfg.scorers, {batch.scorer for batch in batches})
     folder = Path(cfg.output) / WORKERS
-    run_batches(cfg, batches, loaded, folder / f"worker-{worker}.jsonl", StopRequest(event), queue.put)
+    run_batches(
+        cfg, batches, loaded, folder / f"worker-{worker}.jsonl", StopRequest(event, watch_parent=True), queue.put
+    )
 
 
 def _run_parallel(cfg: EvalConfig, batches: list[TrialBatch], episodes_path: Path, stop: StopRequest, progress) -> None:
@@ -320,6 +325,17 @@ def _run_parallel(cfg: EvalConfig, batches: list[TrialBatch], episodes_path: Pat
         )
 
 
+def append_records(path: Path, lines: str) -> None:
+    """Append a batch's records in one write (a kill keeps all of them or cuts the last line, which
+    :func:`repair_records` drops), flushed to disk before the batch counts as done."""
+    descriptor = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(descriptor, lines.encode())
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
+
+
 def repair_records(path: Path) -> None:
     """Drop a last line cut short by a killed process, so new records start on a fresh line."""
     if not path.is_file():
@@ -348,8 +364,7 @@ def absorb_worker_records(output: Path, episodes_path: Path) -> None:
                 finished.add(record["trial"])
                 lines.append(line)
     if lines:
-        with episodes_path.open("a") as stream:
-            stream.write("\n".join(lines) + "\n")
+        append_records(episodes_path, "\n".join(lines) + "\n")
     shutil.rmtree(folder)
 
 

@@ -4,16 +4,15 @@ Each optimizer step draws ``pairs_per_step`` frame pairs of one task each, encod
 of every pair in one batched forward and the run's fixed prompts once, and takes the paper's
 feature-difference loss (``clipft.train.loss``). Checkpoints hold the model, optimizer,
 scheduler, RNG and sampler state, so ``--resume`` continues exactly: a run stopped and resumed
-ends with the same weights as an uninterrupted one. Ctrl-C saves a checkpoint first.
+ends with the same weights as an uninterrupted one. Ctrl-C saves a checkpoint first; a kill
+(kill -9) loses only the steps after the last checkpoint (``clipft.train.run_folder``).
 """
 
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 import math
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,10 +24,14 @@ from clipft.interrupt import StopRequest
 from clipft.train.config import TrainConfig
 from clipft.train.data import TaskFrames, load_task_frames, sample_groups, sample_pairs, split_by_episode
 from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets, text_accuracy
+from clipft.train.run_folder import (
+    METRICS,
+    prepare_run_folder,
+    save_checkpoint,
+    save_config,
+)
 
-CHECKPOINTS = "checkpoints"
 EXPORT = "export"
-METRICS = "metrics.jsonl"
 
 
 @dataclass
@@ -335,49 +338,6 @@ def _schedule(warmup: int, total: int):
     return factor
 
 
-def latest_checkpoint(run: Path) -> Path | None:
-    folder = run / CHECKPOINTS
-    steps = sorted(folder.glob("step-*"), key=lambda path: int(path.name.split("-")[1])) if folder.exists() else []
-    complete = [path for path in steps if (path / "trainer_state.json").is_file()]
-    return complete[-1] if complete else None
-
-
-def _comparable(config: dict) -> dict:
-    return {key: value for key, value in config.items() if key not in ("resume",)}
-
-
-def prepare_run_folder(cfg: TrainConfig) -> Path | None:
-    """Check the run folder; return the checkpoint to resume from (or None). Never overwrites."""
-    import draccus
-
-    run = Path(cfg.output)
-    saved_config = run / "config.yaml"
-    if run.exists() and any(run.iterdir()) and not cfg.resume:
-        raise ConfigError(f"{run} already holds a run; pass --resume to continue it, or choose another --output")
-    if cfg.resume and saved_config.is_file():
-        with saved_config.open() as stream:
-            saved = draccus.load(TrainConfig, stream)
-        if _comparable(dataclasses.asdict(saved)) != _comparable(dataclasses.asdict(cfg)):
-            differing = [
-                key
-                for key, value in _comparable(dataclasses.asdict(cfg)).items()
-                if dataclasses.asdict(saved).get(key) != value
-            ]
-            raise ConfigError(
-                f"--resume: {run} was started with other settings ({', '.join(differing)}); resume it with `clipft train {saved_config} --resume`"
-            )
-    return latest_checkpoint(run) if cfg.resume else None
-
-
-def save_config(cfg: TrainConfig, path: Path) -> None:
-    import draccus
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w") as stream:
-        stream.write(f"# Repeat: clipft train {path}   (continue it: add --resume)\n")
-        draccus.dump(dataclasses.replace(cfg, resume=False), stream)
-
-
 def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     """Fine-tune ``cfg.model`` on ``cfg.data``; see the module docstring."""
     cfg.validate()
@@ -545,21 +505,6 @@ def _tensorboard_writer(cfg: TrainConfig, run: Path, accelerator):
     except ImportError as error:
         raise ConfigError("tensorboard: true needs the tensorboard package (pip install tensorboard)") from error
     return SummaryWriter(str(run / "tensorboard"))
-
-
-def save_checkpoint(accelerator, run: Path, step: int, keep: int) -> Path:
-    """Write checkpoints/step-N atomically (a partial folder is never taken for a checkpoint)."""
-    folder = run / CHECKPOINTS / f"step-{step:07d}"
-    if folder.exists():
-        shutil.rmtree(folder)
-    accelerator.save_state(str(folder))
-    if accelerator.is_main_process:
-        (folder / "trainer_state.json").write_text(json.dumps({"step": step}) + "\n")  # written last: marks it complete
-        checkpoints = sorted((run / CHECKPOINTS).glob("step-*"))
-        for old in checkpoints[:-keep]:
-            shutil.rmtree(old)
-    accelerator.wait_for_everyone()
-    return folder
 
 
 def metrics_to_csv(run: Path, leading: tuple[str, ...] = ("step",)) -> Path:
