@@ -9,7 +9,7 @@ export MUJOCO_GL ?= egl
 export HF_HUB_OFFLINE ?= 1
 export TOKENIZERS_PARALLELISM ?= false
 
-.PHONY: install demo test test-fast bench lint format clean
+.PHONY: install demo test test-fast faults bench lint format clean
 
 install: $(STAMP)
 
@@ -37,6 +37,10 @@ test: install
 
 test-fast: install
 	$(PY) -m pytest -q -m "not metaworld"
+
+# kill -9 collect, train and eval at random moments, resume, compare with uninterrupted runs (~10 min)
+faults: install
+	$(PY) scripts/fault_injection.py --kills 3
 
 bench: install
 	$(VENV)/bin/clipft bench collect

@@ -103,3 +103,9 @@ class Progress:
 
     def close(self):
         pass
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "faults: kills clipft processes with SIGKILL and resumes them (make faults runs the full check)"
+    )

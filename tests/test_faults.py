@@ -247,3 +247,20 @@ def test_resume_drops_the_metrics_logged_after_the_checkpoint(tmp_path):
     path.write_text("".join(json.dumps({"step": step, "loss": 1.0}) + "\n" for step in range(1, 9)) + '{"step": 9, "lo')
     trim_metrics(tmp_path, 5)
     assert [json.loads(line)["step"] for line in path.read_text().splitlines()] == [1, 2, 3, 4, 5]
+
+
+@pytest.mark.faults
+@pytest.mark.metaworld
+def test_collect_killed_with_sigkill_resumes_to_the_uninterrupted_samples(tmp_path, capsys):
+    """The quick version of ``make faults``: one kill -9 of a real collection (~1-2 min)."""
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "fault_injection.py"
+    spec = importlib.util.spec_from_file_location("fault_injection", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--only", "collect", "--kills", "1", "--keep", str(tmp_path)]) == 0
+    result = json.loads((tmp_path / "faults.json").read_text())["collect"]
+    assert result["kills"] == result["resumes_completed"] == 1 and result["saved_samples_lost"] == 0
+    assert result["equal"] and result["plain_lerobot_frames"] == result["reference_samples"] == 300
