@@ -133,9 +133,17 @@ def saved_rows(root: Path) -> list[tuple]:
     return rows
 
 
-def check_collect(folder: Path, kills: int, rng: random.Random, log: Path) -> dict:
+def plain_lerobot_frames(root: Path) -> int:
+    """Frames plain LeRobot loads from ``root`` (-1 when it cannot load it)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    try:
+        return LeRobotDataset(f"clipft/metaworld-{TASK}", root=root).num_frames
+    except Exception:
+        return -1
+
+
+def check_collect(folder: Path, kills: int, rng: random.Random, log: Path) -> dict:
     reference, killed = folder / "collect-reference", folder / "collect-killed"
     code, wall = run(clipft("collect", *COLLECT, "--output", str(reference)), log)
     assert code == 0, f"reference collection failed (see {log})"
@@ -149,7 +157,8 @@ def check_collect(folder: Path, kills: int, rng: random.Random, log: Path) -> di
         log,
         lambda: saved_rows(killed / TASK),
     )
-    expected, got = dataset_rows(reference / TASK), dataset_rows(killed / TASK)
+    expected = dataset_rows(reference / TASK)
+    got = dataset_rows(killed / TASK) if plain_lerobot_frames(killed / TASK) >= 0 else []
     final = set(got)
     saved = [len(snapshot) for snapshot in outcome["snapshots"]]
     lost = sum(len(set(snapshot) - final) for snapshot in outcome.pop("snapshots"))
@@ -159,7 +168,7 @@ def check_collect(folder: Path, kills: int, rng: random.Random, log: Path) -> di
         "samples": len(got),
         "reference_samples": len(expected),
         "saved_samples_lost": lost,
-        "plain_lerobot_frames": LeRobotDataset(f"clipft/metaworld-{TASK}", root=killed / TASK).num_frames,
+        "plain_lerobot_frames": plain_lerobot_frames(killed / TASK),
         "equal": got == expected,
     }
 
@@ -168,8 +177,6 @@ def check_collect_workers(folder: Path, kills: int, rng: random.Random, log: Pat
     """``collect --workers 2``, its parent alone killed: the workers must finish their saves and exit by
     themselves, and every sample saved in a shard must reach the merged dataset. (Which rollouts
     a resumed parallel run collects depends on the split, so this compares no reference.)"""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
     killed = folder / "collect-workers-killed"
     arguments = ["collect", *COLLECT, "--workers", "2", "--output", str(killed)]
 
@@ -183,9 +190,9 @@ def check_collect_workers(folder: Path, kills: int, rng: random.Random, log: Pat
         clipft(*arguments), clipft(*arguments, "--resume"), kills, wall, rng, lambda: len(saved()) / 300, log, saved,
         parent_only=True,
     )  # fmt: skip
-    final = {(row[0], row[1], row[3]) for row in dataset_rows(killed / TASK)}
+    final = {(row[0], row[1], row[3]) for row in saved_rows(killed / TASK)}
     snapshots = outcome.pop("snapshots")
-    frames = LeRobotDataset(f"clipft/metaworld-{TASK}", root=killed / TASK).num_frames
+    frames = plain_lerobot_frames(killed / TASK)
     return {
         **outcome,
         "kill": "parent only (workers must exit by themselves)",

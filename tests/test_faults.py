@@ -264,3 +264,14 @@ def test_collect_killed_with_sigkill_resumes_to_the_uninterrupted_samples(tmp_pa
     result = json.loads((tmp_path / "faults.json").read_text())["collect"]
     assert result["kills"] == result["resumes_completed"] == 1 and result["saved_samples_lost"] == 0
     assert result["equal"] and result["plain_lerobot_frames"] == result["reference_samples"] == 300
+
+
+def test_a_dataset_killed_before_its_first_episode_is_collected_from_the_start(tmp_path):
+    from clipft.collect.collector import repair_for_resume
+
+    root = build(tmp_path / "ds", episodes=[])  # created, clipft.json written, no episode saved
+    inspection = inspect_dataset(root)
+    assert not inspection.ok and inspection.tail_only and inspection.kept_episodes == 0
+    assert "no saved episode" in inspection.message()
+    repair_for_resume(root)
+    assert not root.exists()

@@ -262,7 +262,7 @@ def repair_for_resume(root: Path) -> None:
         return
     if not inspection.tail_only:
         raise DatasetDamaged(inspection.message())
-    if inspection.kept_episodes == 0:
+    if inspection.kept_episodes == 0:  # LeRobot cannot reopen a dataset without episodes
         shutil.rmtree(root)
         logging.getLogger(__name__).warning("%s: no episode had been saved; collecting it from the start", root)
         return

@@ -179,6 +179,8 @@ def inspect_dataset(root: Path, images: bool = True) -> Inspection:
         frames += row["length"]
     inspection.kept_episodes, inspection.kept_frames = kept, frames
 
+    if kept == 0:
+        problems.append("it holds no saved episode (a collection stopped before its first rollout was saved)")
     beyond_meta = sorted(episode for episode in episodes if episode >= kept)
     beyond_data = sorted(episode for episode in rows_of if episode >= kept)
     if beyond_data and not beyond_meta:
