@@ -19,7 +19,7 @@ USAGE = """usage: clipft <command> [CONFIG.yaml] [--flag value ...]
 CLIP feature-based randomized control: collect data, fine-tune CLIP, evaluate.
 
 commands:
-  demo      the whole pipeline on a small default: collect, train the tiny model, evaluate (~10 min)
+  demo      the whole pipeline on a small default: collect, record moves, train the tiny model, evaluate (~21 min)
             e.g. clipft demo
   collect   roll out MetaWorld tasks into thresholded (image, -distance) LeRobot datasets
             e.g. clipft collect --task window-open --samples 4000

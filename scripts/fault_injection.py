@@ -15,6 +15,7 @@ import argparse
 import json
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -147,16 +148,21 @@ def check_collect(folder: Path, kills: int, rng: random.Random, log: Path) -> di
     reference, killed = folder / "collect-reference", folder / "collect-killed"
     code, wall = run(clipft("collect", *COLLECT, "--output", str(reference)), log)
     assert code == 0, f"reference collection failed (see {log})"
-    outcome = run_killed(
-        clipft("collect", *COLLECT, "--output", str(killed)),
-        clipft("collect", *COLLECT, "--output", str(killed), "--resume"),
-        kills,
-        wall,
-        rng,
-        lambda: len(saved_rows(killed / TASK)) / 300,
-        log,
-        lambda: saved_rows(killed / TASK),
-    )
+    for _attempt in range(4):  # a run faster than the reference can end before its kill: start over, sooner
+        outcome = run_killed(
+            clipft("collect", *COLLECT, "--output", str(killed)),
+            clipft("collect", *COLLECT, "--output", str(killed), "--resume"),
+            kills,
+            wall,
+            rng,
+            lambda: len(saved_rows(killed / TASK)) / 300,
+            log,
+            lambda: saved_rows(killed / TASK),
+        )
+        if outcome["kills"] == kills:
+            break
+        shutil.rmtree(killed, ignore_errors=True)
+        wall /= 2
     expected = dataset_rows(reference / TASK)
     got = dataset_rows(killed / TASK) if plain_lerobot_frames(killed / TASK) >= 0 else []
     final = set(got)

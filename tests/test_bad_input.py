@@ -42,7 +42,7 @@ def test_a_misspelled_nested_yaml_key_names_its_section(tmp_path, capsys):
     spec.write_text("data:\n  datasetz: [x]\n")
     assert main(["train", str(spec), "--output", str(tmp_path / "out")]) == 2
     line = one_line_error(capsys)
-    assert "unknown key datasetz in data" in line and "did you mean datasets?" in line
+    assert "unknown key datasetz in data" in line and "did you mean datasets" in line
 
 
 def test_a_file_that_is_not_yaml_says_where(tmp_path, capsys):

@@ -309,3 +309,27 @@ def test_stop_at_success_keeps_any_step_figures_and_marks_the_last_step_unmeasur
         assert short["success_final"] is None and full["success_final"] is not None
     assert stopped["success_final"] is None and len(stopped_records[0]["distance"]) < len(whole_records[0]["distance"])
     assert "| drawer-open | - |" in (tmp_path / "stopped" / "table.md").read_text()
+
+
+@pytest.mark.metaworld
+def test_a_move_dataset_cut_by_a_kill_resumes_to_the_same_moves(recorded_moves, tmp_path):
+    import dataclasses
+    import shutil
+
+    from conftest import Progress
+
+    from clipft.collect.dataset import load_samples
+    from clipft.eval.moves import collect_moves
+
+    config, ((_, root, _, _),) = recorded_moves
+    copy = tmp_path / "moves"
+    shutil.copytree(root.parent, copy)
+    last = sorted((copy / "drawer-open" / "data").glob("chunk-*/file-*.parquet"))[-1]
+    last.write_bytes(last.read_bytes()[: last.stat().st_size // 2])  # what kill -9 mid-write leaves
+    results = collect_moves(dataclasses.replace(config, output=str(copy), resume=True), progress_factory=Progress())
+    assert results[0][2:] == (4, True)
+    columns = ["rollout_episode", "rollout_step", "success_distance"]
+    expected, actual = load_samples(root, columns), load_samples(copy / "drawer-open", columns)
+    order = np.lexsort((actual["rollout_step"].reshape(-1), actual["rollout_episode"].reshape(-1)))
+    for column in columns:
+        np.testing.assert_array_equal(actual[column][order], expected[column])

@@ -240,7 +240,7 @@ def render() -> str:
         choice = TeleoperatorConfig.get_choice_name(config_class)
         usage = f"--teleop.type={choice} --teleop.<option>=value"
         sections.append(config_section(f"`--teleop.type={choice}`", usage, config_class, level="###"))
-    for name in ("merge-eval", "publish", "merge", "push", "info", "calibrate", "goal"):
+    for name in ("merge-eval", "publish", "merge", "push", "info", "repair", "calibrate", "goal"):
         sections.append(argparse_section(f"clipft {name}", captured_parser(cli.COMMANDS[name], [])))
     for name in ("collect", "train", "eval", "ppo", "score"):
         sections.append(argparse_section(f"clipft bench {name}", captured_parser(cli.COMMANDS["bench"], [name])))

@@ -134,6 +134,8 @@ def collect_moves(cfg: MovesConfig, progress_factory=None) -> list[tuple[str, Pa
 
 
 def _check_resumable(root: Path, cfg: MovesConfig) -> None:
+    """Refuse an existing dataset without --resume or with other settings; repair what a kill left."""
+    from clipft.collect.collector import repair_for_resume
     from clipft.collect.dataset import CLIPFT_META, DatasetMeta
 
     if not root.exists():
@@ -143,9 +145,8 @@ def _check_resumable(root: Path, cfg: MovesConfig) -> None:
             f"{root} already holds a move dataset; pass --resume to complete it, or choose another --output"
         )
     if not (root / CLIPFT_META).is_file():
-        raise ConfigError(
-            f"--resume: {root} is not a clipft dataset ({CLIPFT_META} is missing); choose another --output"
-        )
+        repair_for_resume(root)  # killed while LeRobot created it: removed; anything else is refused
+        return
     meta = DatasetMeta.read(root)
     saved = {key: value for key, value in meta.config.items() if key in cfg.comparable()}
     if meta.source != MOVES_SOURCE or saved != cfg.comparable():
@@ -154,6 +155,7 @@ def _check_resumable(root: Path, cfg: MovesConfig) -> None:
             f"--resume: {root} was recorded with other settings ({', '.join(differing) or 'not a move dataset'}); "
             "use the same settings or another --output"
         )
+    repair_for_resume(root)
 
 
 def _record_task(task: TaskSpec, root: Path, cfg: MovesConfig, loaded: dict, stop, progress) -> int:
