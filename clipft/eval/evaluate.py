@@ -598,12 +598,9 @@ GAP_LABELS = ("< 0.5 cm", "0.5-1 cm", "1-2 cm", "2-5 cm", ">= 5 cm")
 
 def accuracy_by_gap(correct, gap) -> dict[str, list]:
     """{bin label: [accuracy or None, pairs]} of per-pair correctness (bool) binned by |y2 - y1| (m)."""
-    table = {}
-    for label, low, high in zip(GAP_LABELS, GAP_EDGES[:-1], GAP_EDGES[1:], strict=True):
-        inside = (gap >= low) & (gap < high)
-        count = int(inside.sum())
-        table[label] = [float(correct[inside].double().mean()) if count else None, count]
-    return table
+    from clipft.train.loss import binned_share
+
+    return binned_share(correct, np.ones(len(correct), dtype=bool), gap, GAP_EDGES, GAP_LABELS)
 
 
 def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) -> tuple[dict, dict]:

@@ -9,6 +9,7 @@ with the diagonal as targets. With the fixed order g = [g(T1), g(T2)] that is: t
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 import torch.nn.functional as functional
 
@@ -98,3 +99,17 @@ def text_accuracy(
 ) -> float:
     """The paper's A: the mean of a_t (``pair_correct``)."""
     return float(pair_correct(features1, features2, text_features, y1, y2).double().mean())
+
+
+def binned_share(right, counted, values, edges, labels) -> dict[str, list]:
+    """{label: [share of ``right`` among the ``counted`` items of the bin (None if none), count]},
+    items binned by ``values`` into [edges[i], edges[i + 1]): A by |y2 - y1|, and the move
+    signal's agreement by move size and by distance."""
+    right, counted = np.asarray(right, dtype=bool), np.asarray(counted, dtype=bool)
+    bins = np.searchsorted(np.asarray(edges[1:-1], dtype=np.float64), np.asarray(values), side="right")
+    table = {}
+    for number, label in enumerate(labels):
+        inside = counted & (bins == number)
+        count = int(inside.sum())
+        table[label] = [float(right[inside].mean()) if count else None, count]
+    return table

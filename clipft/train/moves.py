@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from clipft.train.data import TaskFrames, load_task_frames
+from clipft.train.loss import binned_share, similarity_difference
 
 MOVE_COLUMNS = ("robot_position", "object_position", "success_distance", "rollout_step")
 """Columns of a move dataset kept beside the images."""
@@ -67,6 +68,11 @@ class Moves:
         return len(self.progress)
 
     @property
+    def changed(self) -> np.ndarray:
+        """Moves that changed the distance to the goal (by more than ``CHANGED_DISTANCE``)."""
+        return np.abs(self.progress) > CHANGED_DISTANCE
+
+    @property
     def still(self) -> np.ndarray:
         """Moves of the arm alone: the object still, the robot moved."""
         return (self.object_move < STILL_OBJECT) & (np.linalg.norm(self.robot_move, axis=1) > ARM_MOVED)
@@ -93,17 +99,6 @@ def find_moves(frames: TaskFrames) -> Moves:
     )
 
 
-def _binned_agreement(right: np.ndarray, counted: np.ndarray, values: np.ndarray, edges, labels) -> dict:
-    bins = np.searchsorted(edges[1:-1], values, side="right")
-    return {
-        label: [
-            float(right[counted & (bins == number)].mean()) if (counted & (bins == number)).any() else None,
-            int((counted & (bins == number)).sum()),
-        ]
-        for number, label in enumerate(labels)
-    }
-
-
 def move_signal_metrics(margin: np.ndarray, moves: Moves) -> dict:
     """A signal (R1 - R2 of each move, (M,)) scored the way the paper's controller uses it.
 
@@ -117,7 +112,7 @@ def move_signal_metrics(margin: np.ndarray, moves: Moves) -> dict:
       -distance (trials whose distance changed).
     """
     margin = np.asarray(margin, dtype=np.float64)
-    changed = (np.abs(moves.progress) > CHANGED_DISTANCE) & (margin != 0)
+    changed = moves.changed & (margin != 0)
     right = np.sign(margin) == np.sign(moves.progress)
     still = moves.still
     moving = np.abs(moves.progress) > MOVING_OBJECT
@@ -127,8 +122,8 @@ def move_signal_metrics(margin: np.ndarray, moves: Moves) -> dict:
         "moves": len(moves),
         "agreement": float(right[changed].mean()) if changed.any() else None,
         "agreement_moves": int(changed.sum()),
-        "agreement_by_size": _binned_agreement(right, changed, np.abs(moves.progress), SIZE_EDGES, SIZE_LABELS),
-        "agreement_by_distance": _binned_agreement(right, changed, moves.distance, DISTANCE_EDGES, DISTANCE_LABELS),
+        "agreement_by_size": binned_share(right, changed, np.abs(moves.progress), SIZE_EDGES, SIZE_LABELS),
+        "agreement_by_distance": binned_share(right, changed, moves.distance, DISTANCE_EDGES, DISTANCE_LABELS),
         "still_moves": int(still.sum()),
         "still_abs_median": still_median,
         "still_abs_p90": float(np.quantile(np.abs(margin[still]), 0.9)) if still.any() else None,
@@ -153,8 +148,6 @@ def move_margins(
     encode, frames: TaskFrames, moves: Moves, text_features: torch.Tensor, batch_size: int = 256
 ) -> np.ndarray:
     """R1 - R2 of every move: ``encode`` maps uint8 (B, 3, S, S) model inputs to image features."""
-    from clipft.train.loss import similarity_difference
-
     used = torch.unique(torch.cat([moves.before, moves.after]))
     features = torch.zeros(len(frames), text_features.shape[-1])
     for start in range(0, len(used), batch_size):

@@ -213,8 +213,6 @@ def move_pools(cfg: TrainConfig, tasks: list[TaskFrames], image_size: int, crop)
     """The moves of ``data.move_datasets``, one pool per training task (None without move datasets)."""
     if not cfg.data.move_datasets:
         return None
-    from clipft.train.moves import CHANGED_DISTANCE
-
     loaded = {frames.name: frames for frames in load_moves(cfg.data.move_datasets, image_size, crop=crop)}
     pools = []
     for task in tasks:
@@ -225,7 +223,7 @@ def move_pools(cfg: TrainConfig, tasks: list[TaskFrames], image_size: int, crop)
             )
         moves = find_moves(frames)
         still = _select(moves, moves.still)
-        moving = _select(moves, abs(moves.progress) > CHANGED_DISTANCE)
+        moving = _select(moves, moves.changed)
         if (cfg.data.tie_pairs and not len(still)) or (cfg.data.move_pairs and not len(moving)):
             raise ConfigError(
                 f"data.move_datasets: task {task.name} has {len(still)} moves of the arm alone and {len(moving)} "
