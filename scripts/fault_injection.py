@@ -64,7 +64,19 @@ def _wait_for_group(group: int, timeout: float) -> bool:
     return False
 
 
-def run_killed(command, resume, kills_wanted, wall, rng, done, log, after_kill, parent_only=False) -> dict:
+def run_killed(command, resume, kills_wanted, wall, rng, done, log, after_kill, output, parent_only=False) -> dict:
+    """``_run_killed_once``; when fewer kills struck than wanted (a run faster than the reference
+    ended before its kill), remove ``output`` and start over with kills sooner (four tries)."""
+    for _attempt in range(4):
+        outcome = _run_killed_once(command, resume, kills_wanted, wall, rng, done, log, after_kill, parent_only)
+        if outcome["kills"] == kills_wanted:
+            break
+        shutil.rmtree(output, ignore_errors=True)
+        wall /= 2
+    return outcome
+
+
+def _run_killed_once(command, resume, kills_wanted, wall, rng, done, log, after_kill, parent_only=False) -> dict:
     """Start ``command``; SIGKILL it (its process group, or with ``parent_only`` the parent alone)
     at a random moment of what is left of it (estimated from the reference's ``wall`` time and the
     fraction ``done()`` already finished), call ``after_kill()`` and restart with ``resume``,
@@ -148,21 +160,17 @@ def check_collect(folder: Path, kills: int, rng: random.Random, log: Path) -> di
     reference, killed = folder / "collect-reference", folder / "collect-killed"
     code, wall = run(clipft("collect", *COLLECT, "--output", str(reference)), log)
     assert code == 0, f"reference collection failed (see {log})"
-    for _attempt in range(4):  # a run faster than the reference can end before its kill: start over, sooner
-        outcome = run_killed(
-            clipft("collect", *COLLECT, "--output", str(killed)),
-            clipft("collect", *COLLECT, "--output", str(killed), "--resume"),
-            kills,
-            wall,
-            rng,
-            lambda: len(saved_rows(killed / TASK)) / 300,
-            log,
-            lambda: saved_rows(killed / TASK),
-        )
-        if outcome["kills"] == kills:
-            break
-        shutil.rmtree(killed, ignore_errors=True)
-        wall /= 2
+    outcome = run_killed(
+        clipft("collect", *COLLECT, "--output", str(killed)),
+        clipft("collect", *COLLECT, "--output", str(killed), "--resume"),
+        kills,
+        wall,
+        rng,
+        lambda: len(saved_rows(killed / TASK)) / 300,
+        log,
+        lambda: saved_rows(killed / TASK),
+        killed,
+    )
     expected = dataset_rows(reference / TASK)
     got = dataset_rows(killed / TASK) if plain_lerobot_frames(killed / TASK) >= 0 else []
     final = set(got)
@@ -194,7 +202,7 @@ def check_collect_workers(folder: Path, kills: int, rng: random.Random, log: Pat
     assert code == 0, f"reference collection failed (see {log})"
     outcome = run_killed(
         clipft(*arguments), clipft(*arguments, "--resume"), kills, wall, rng, lambda: len(saved()) / 300, log, saved,
-        parent_only=True,
+        killed, parent_only=True,
     )  # fmt: skip
     final = {(row[0], row[1], row[3]) for row in saved_rows(killed / TASK)}
     snapshots = outcome.pop("snapshots")
@@ -247,6 +255,7 @@ def check_train(folder: Path, kills: int, rng: random.Random, log: Path) -> dict
         lambda: max(_checkpoint_steps(killed), default=0) / 40,
         log,
         lambda: {"checkpoints": _checkpoint_steps(killed), "logged_step": _logged_steps(killed)},
+        killed,
     )
     snapshots = outcome.pop("snapshots")
     # a checkpoint is lost when the newest complete one is older than the one a kill may cut short
@@ -326,6 +335,7 @@ def check_eval(folder: Path, kills: int, rng: random.Random, log: Path, workers:
         lambda: len(_canonical(_records(killed))) / 16,
         log,
         lambda: _canonical(_records(killed)),
+        killed,
         parent_only=workers > 1,
     )
     snapshots = outcome.pop("snapshots")
