@@ -178,6 +178,18 @@ def argparse_section(title: str, parser: argparse.ArgumentParser) -> str:
 # ----------------------------------------------------------------------------- the page
 
 
+def choice_sections(module, base: type, flag: str, heading: str) -> list[str]:
+    """A heading, then one section per draccus choice class of ``base`` defined in ``module``
+    (clipft's LeRobot robot or teleoperator types: ``--<flag>.type=...``)."""
+    sections = [heading]
+    for value in vars(module).values():
+        if isinstance(value, type) and issubclass(value, base) and value is not base:
+            choice = base.get_choice_name(value)
+            usage = f"--{flag}.type={choice} --{flag}.<option>=value"
+            sections.append(config_section(f"`--{flag}.type={choice}`", usage, value, level="###"))
+    return sections
+
+
 def render() -> str:
     """The whole of docs/reference.md."""
     from lerobot.robots import RobotConfig
@@ -214,32 +226,20 @@ def render() -> str:
         config_section("clipft run", "clipft run [CONFIG.yaml] [--option=value ...]", RunConfig),
         config_section("clipft record", "clipft record [CONFIG.yaml] [--option=value ...]", RecordConfig),
     ]
-    robot_classes = [
-        value
-        for value in vars(config_robots).values()
-        if isinstance(value, type) and issubclass(value, RobotConfig) and value is not RobotConfig
-    ]
-    sections.append(
+    sections += choice_sections(
+        config_robots,
+        RobotConfig,
+        "robot",
         "## Robot types (`--robot.type=...` of clipft run and clipft record)\n\n"
-        "clipft's own LeRobot robot types; any other installed LeRobot robot type works too, with its own options.\n"
+        "clipft's own LeRobot robot types; any other installed LeRobot robot type works too, with its own options.\n",
     )
-    for config_class in robot_classes:
-        choice = RobotConfig.get_choice_name(config_class)
-        usage = f"--robot.type={choice} --robot.<option>=value"
-        sections.append(config_section(f"`--robot.type={choice}`", usage, config_class, level="###"))
-    teleop_classes = [
-        value
-        for value in vars(teleop).values()
-        if isinstance(value, type) and issubclass(value, TeleoperatorConfig) and value is not TeleoperatorConfig
-    ]
-    sections.append(
+    sections += choice_sections(
+        teleop,
+        TeleoperatorConfig,
+        "teleop",
         "## Teleoperator types (`--teleop.type=...` of clipft record)\n\n"
-        "clipft's own; LeRobot's teleoperators (keyboard_rover, keyboard_ee, gamepad, ...) work too.\n"
+        "clipft's own; LeRobot's teleoperators (keyboard_rover, keyboard_ee, gamepad, ...) work too.\n",
     )
-    for config_class in teleop_classes:
-        choice = TeleoperatorConfig.get_choice_name(config_class)
-        usage = f"--teleop.type={choice} --teleop.<option>=value"
-        sections.append(config_section(f"`--teleop.type={choice}`", usage, config_class, level="###"))
     for name in ("merge-eval", "publish", "merge", "push", "info", "repair", "calibrate", "goal"):
         sections.append(argparse_section(f"clipft {name}", captured_parser(cli.COMMANDS[name], [])))
     for name in ("collect", "train", "eval", "ppo", "score"):
