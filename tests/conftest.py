@@ -109,3 +109,18 @@ def pytest_configure(config):
     config.addinivalue_line(
         "markers", "faults: kills clipft processes with SIGKILL and resumes them (make faults runs the full check)"
     )
+
+
+@pytest.fixture(scope="session")
+def tiny_weights(tmp_path_factory) -> str:
+    """A random tiny CLIP (clipft-tiny-p16-112, torch seed 0) saved as a checkpoint file, for tests
+    that score with fixed weights."""
+    import torch
+
+    from clipft.models import ModelConfig, load_model
+
+    torch.manual_seed(0)
+    model, *_ = load_model(ModelConfig(architecture="clipft-tiny-p16-112"))
+    path = tmp_path_factory.mktemp("model") / "tiny.pt"
+    torch.save(model.state_dict(), path)
+    return str(path)

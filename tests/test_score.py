@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-import torch
 from conftest import Progress
 
 from clipft.cli import main
@@ -25,20 +24,8 @@ DRAWER = TASKS["drawer-open"]
 
 
 @pytest.fixture(scope="module")
-def weights(tmp_path_factory) -> str:
-    """A random tiny CLIP saved as a checkpoint file: every test scores with the same weights."""
-    from clipft.models import load_model
-
-    torch.manual_seed(0)
-    model, *_ = load_model(ModelConfig(architecture="clipft-tiny-p16-112"))
-    path = tmp_path_factory.mktemp("model") / "tiny.pt"
-    torch.save(model.state_dict(), path)
-    return str(path)
-
-
-@pytest.fixture(scope="module")
-def model_config(weights) -> ModelConfig:
-    return ModelConfig(architecture="clipft-tiny-p16-112", pretrained=weights)
+def model_config(tiny_weights) -> ModelConfig:
+    return ModelConfig(architecture="clipft-tiny-p16-112", pretrained=tiny_weights)
 
 
 def brightening(count: int = 12, size: int = 48) -> np.ndarray:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-import torch
 
 from clipft.baseline.config import PPOConfig
 from clipft.collect.config import ConfigError
@@ -13,17 +12,6 @@ from clipft.models import ModelConfig
 from clipft.score import ProgressModel
 from clipft.score.reward import ClipReward
 from clipft.tasks import TASKS
-
-
-@pytest.fixture(scope="module")
-def weights(tmp_path_factory) -> str:
-    from clipft.models import load_model
-
-    torch.manual_seed(0)
-    model, *_ = load_model(ModelConfig(architecture="clipft-tiny-p16-112"))
-    path = tmp_path_factory.mktemp("model") / "tiny.pt"
-    torch.save(model.state_dict(), path)
-    return str(path)
 
 
 class Frames(gym.Env):
@@ -51,10 +39,12 @@ class Frames(gym.Env):
         return self.frames[self.index]
 
 
-def test_the_reward_is_the_models_signal_of_the_rendered_frames(weights):
+def test_the_reward_is_the_models_signal_of_the_rendered_frames(tiny_weights):
     frames = np.random.default_rng(0).integers(0, 256, (6, 64, 64, 3), dtype=np.uint8)
     drawer, window = TASKS["drawer-open"], TASKS["window-close"]
-    model = ProgressModel(ModelConfig(architecture="clipft-tiny-p16-112", pretrained=weights), drawer.t1, drawer.t2)
+    model = ProgressModel(
+        ModelConfig(architecture="clipft-tiny-p16-112", pretrained=tiny_weights), drawer.t1, drawer.t2
+    )
     env = ClipReward(
         Frames(frames, ["drawer-open", "window-close"]), model, texts=lambda env: (env.task.t1, env.task.t2)
     )
@@ -78,7 +68,7 @@ def test_a_clip_reward_without_weights_is_refused():
 
 
 @pytest.mark.metaworld
-def test_ppo_trains_on_the_clip_reward_of_rendered_frames(weights, tmp_path, monkeypatch):
+def test_ppo_trains_on_the_clip_reward_of_rendered_frames(tiny_weights, tmp_path, monkeypatch):
     from clipft.baseline import ppo
     from clipft.cli import main
 
@@ -93,7 +83,7 @@ def test_ppo_trains_on_the_clip_reward_of_rendered_frames(weights, tmp_path, mon
     monkeypatch.setattr(ClipReward, "step", step)
     output = tmp_path / "run"
     arguments = ["baseline", "ppo", f"--output={output}", "--tasks=drawer-open", "--episodes=2", "--reward=clip"]
-    arguments += [f"--reward-model.pretrained={weights}", "--reward-image-size=64", "--episode-steps", "20"]
+    arguments += [f"--reward-model.pretrained={tiny_weights}", "--reward-image-size=64", "--episode-steps", "20"]
     arguments += ["--envs=2", "--update_steps=40", "--epochs=2", "--substeps=2"]
     assert main(arguments) == 0
     assert len(seen) == 40
