@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from clipft import __version__
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 
 USAGE = """usage: clipft <command> [CONFIG.yaml] [--flag value ...]
 
@@ -592,7 +592,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: unknown command {command!r}; commands: {', '.join(COMMANDS)}\n", file=sys.stderr)
         print(USAGE, file=sys.stderr)
         return 2
-    from clipft.tasks import TaskError
+    from clipft.errors import TaskError
 
     private_datasets_cache()
     try:

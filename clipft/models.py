@@ -12,12 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from clipft.errors import ModelError
+
 MODEL_CONFIG_DIR = Path(__file__).parent / "model_configs"
 SCHEMAS = ("hf-hub:", "local-dir:")
-
-
-class ModelError(ValueError):
-    """A model that cannot be created or loaded; the message says what would work."""
 
 
 @dataclass

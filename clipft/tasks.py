@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from clipft.errors import TaskError
+
 
 @dataclass(frozen=True)
 class TaskSpec:
@@ -148,10 +150,6 @@ REARRANGE_TASKS: dict[str, TaskSpec] = {
 
 TASKS: dict[str, TaskSpec] = {**PAPER_TASKS, **REARRANGE_TASKS}
 """Every task with a name: ``--task all`` selects the paper's six MetaWorld tasks."""
-
-
-class TaskError(ValueError):
-    """A task name or task definition that cannot be used."""
 
 
 def custom_task(env_id: str, t1: str, t2: str, success_distance: float = 0.05, episode_steps: int = 500) -> TaskSpec:

@@ -66,7 +66,7 @@ def test_a_missing_config_file_is_one_line(tmp_path, capsys):
 
 
 def test_clipft_debug_shows_the_traceback(tmp_path, monkeypatch):
-    from clipft.collect.config import ConfigError
+    from clipft.errors import ConfigError
 
     monkeypatch.setenv("CLIPFT_DEBUG", "1")
     with pytest.raises(ConfigError, match="couldn't parse"):

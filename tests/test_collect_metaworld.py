@@ -13,8 +13,9 @@ import pytest
 from conftest import Progress
 
 from clipft.collect.collector import StopRequest, behaviour_policy, collect, push_dataset, rollout
-from clipft.collect.config import CollectConfig, ConfigError
+from clipft.collect.config import CollectConfig
 from clipft.collect.dataset import DatasetMeta, dataset_features, load_samples
+from clipft.errors import ConfigError
 from clipft.tasks import PAPER_TASKS
 
 pytestmark = pytest.mark.metaworld

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from clipft.cli import _normalise_flags, _parse_config, main
-from clipft.collect.config import CollectConfig, ConfigError
+from clipft.collect.config import CollectConfig
+from clipft.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[1]
 

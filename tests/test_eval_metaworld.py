@@ -10,11 +10,10 @@ import numpy as np
 import pytest
 from conftest import Progress
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError, ModelError, TaskError
 from clipft.eval.config import EvalConfig, ScorerConfig
 from clipft.eval.evaluate import evaluate
-from clipft.models import ModelConfig, ModelError
-from clipft.tasks import TaskError
+from clipft.models import ModelConfig
 
 pytestmark = pytest.mark.metaworld
 

@@ -3,7 +3,8 @@
 import pytest
 import torch
 
-from clipft.models import ModelConfig, ModelError, load_model
+from clipft.errors import ModelError
+from clipft.models import ModelConfig, load_model
 
 
 def test_tiny_architectures_are_registered_with_open_clip():

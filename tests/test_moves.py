@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.train.config import DataConfig
 from clipft.train.data import TaskFrames
 from clipft.train.moves import find_moves, move_signal_metrics

@@ -12,7 +12,7 @@ import pytest
 from conftest import Progress
 
 from clipft.baseline.config import PPOConfig
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 
 
 def test_policy_inputs_are_the_papers_vector():

@@ -210,7 +210,7 @@ def test_a_camera_the_scene_lacks_is_an_error_naming_its_cameras():
 
 def test_the_ppo_baseline_is_refused_on_the_rearrangement_tasks(tmp_path):
     from clipft.baseline.config import PPOConfig
-    from clipft.collect.config import ConfigError
+    from clipft.errors import ConfigError
     from clipft.eval.config import EvalConfig, ScorerConfig
 
     with pytest.raises(ConfigError, match="MetaWorld tasks only, not chair-rearrangement"):

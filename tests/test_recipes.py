@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from clipft.cli import _parse_config
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.models import ModelError
 from clipft.train.config import TrainConfig
 

@@ -11,8 +11,8 @@ import pytest
 from conftest import Progress
 
 from clipft.cli import main
-from clipft.collect.config import ConfigError
 from clipft.control.clip_scorer import ClipScorer
+from clipft.errors import ConfigError
 from clipft.models import ModelConfig
 from clipft.score import ProgressModel
 from clipft.score.command import score, spearman

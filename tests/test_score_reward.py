@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from clipft.baseline.config import PPOConfig
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.models import ModelConfig
 from clipft.score import ProgressModel
 from clipft.score.reward import ClipReward

@@ -2,7 +2,8 @@
 
 import pytest
 
-from clipft.tasks import PAPER_TASKS, TaskError, resolve_tasks
+from clipft.errors import TaskError
+from clipft.tasks import PAPER_TASKS, resolve_tasks
 
 PAPER_TABLE_3 = {
     "drawer-close": ("close a drawer with a drawer handle", "open a drawer with a drawer handle"),

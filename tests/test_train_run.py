@@ -14,7 +14,8 @@ import torch
 from conftest import Progress
 
 from clipft.collect.collector import collect
-from clipft.collect.config import CollectConfig, ConfigError
+from clipft.collect.config import CollectConfig
+from clipft.errors import ConfigError
 from clipft.models import ModelConfig, ModelError
 from clipft.train.config import DataConfig, TrainConfig
 from clipft.train.trainer import train

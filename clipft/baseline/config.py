@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from clipft.collect.config import Camera, ConfigError
+from clipft.collect.config import Camera
+from clipft.errors import ConfigError
 from clipft.models import ModelConfig
 from clipft.tasks import resolve_tasks
 

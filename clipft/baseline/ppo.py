@@ -43,7 +43,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from clipft.baseline.config import PPOConfig
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.interrupt import StopRequest
 from clipft.sim.metaworld_scene import VARIATIONS_PER_SEED, MetaWorldScene, Observation, Variation, load_simulator
 from clipft.tasks import TaskSpec, resolve_tasks

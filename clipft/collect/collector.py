@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clipft.collect.config import CollectConfig, ConfigError
+from clipft.collect.config import CollectConfig
 from clipft.collect.dataset import (
     CLIPFT_META,
     DatasetMeta,
@@ -42,6 +42,7 @@ from clipft.collect.dataset import (
     write_card,
 )
 from clipft.collect.integrity import DatasetDamaged, inspect_dataset, repair_dataset, seal_episode
+from clipft.errors import ConfigError
 from clipft.interrupt import StopRequest, supervise
 from clipft.tasks import TaskSpec
 

@@ -7,16 +7,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from clipft.errors import ConfigError
 from clipft.tasks import TaskSpec, resolve_tasks
 
 Camera = Literal["corner4", "corner", "corner2", "corner3", "topview", "behindGripper", "gripperPOV"]
 
 MIN_IMAGE_SIZE = 32
 MAX_IMAGE_SIZE = 1024
-
-
-class ConfigError(ValueError):
-    """A configuration value that cannot be used; the message says what is accepted."""
 
 
 @dataclass

@@ -6,8 +6,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from clipft.collect.config import Camera, ConfigError, parse_shard
+from clipft.collect.config import Camera, parse_shard
 from clipft.control.controller import ControllerConfig
+from clipft.errors import ConfigError
 from clipft.models import ModelConfig
 from clipft.tasks import resolve_tasks
 

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from clipft.collect.config import ConfigError
 from clipft.control.closed_loop import PROBE_DISTANCE_LABELS, GoalScorer, NullScorer, run_trials
+from clipft.errors import ConfigError
 from clipft.eval.config import EvalConfig, ScorerConfig
 from clipft.interrupt import StopRequest
 from clipft.sim.metaworld_scene import Variation

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.train.moves import DISTANCE_LABELS, SIZE_LABELS, find_moves, load_moves, move_margins, move_signal_metrics
 
 

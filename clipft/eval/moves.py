@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from clipft.collect.config import Camera, ConfigError, check_writable
+from clipft.collect.config import Camera, check_writable
 from clipft.control.controller import ControllerConfig
+from clipft.errors import ConfigError
 from clipft.eval.config import ScorerConfig
 from clipft.tasks import TaskSpec, resolve_tasks
 

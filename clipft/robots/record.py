@@ -30,7 +30,7 @@ from lerobot.robots import RobotConfig
 from lerobot.teleoperators import TeleoperatorConfig
 
 import clipft.robots  # noqa: F401  (registers clipft's robot types)
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.robots.config_robots import ClipftSimArmConfig
 from clipft.robots.safety import SafeSession
 from clipft.robots.teleop import ClipftScriptedConfig

@@ -16,8 +16,8 @@ import numpy as np
 from lerobot.robots import RobotConfig
 
 import clipft.robots  # noqa: F401  (registers clipft's robot types)
-from clipft.collect.config import ConfigError
 from clipft.control.controller import ControllerConfig
+from clipft.errors import ConfigError
 from clipft.eval.config import ScorerConfig
 from clipft.robots.config_robots import ClipftSimArmConfig
 from clipft.sim.rearrange import CONTROL_STEP_S

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.score.config import ScoreConfig
 from clipft.score.sources import Episode, SourceError, open_source
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.models import ModelConfig
 
 
@@ -50,7 +50,8 @@ class ScoreConfig:
         if self.t1.strip() and self.t1.strip() == self.t2.strip():
             raise ConfigError(f"--t1 and --t2 must differ (got {self.t1!r} twice)")
         if self.task:
-            from clipft.tasks import TASKS, TaskError
+            from clipft.errors import TaskError
+            from clipft.tasks import TASKS
 
             if self.task not in TASKS:
                 raise TaskError(f"unknown task {self.task!r}; tasks with texts: {', '.join(TASKS)} (or give --t1/--t2)")

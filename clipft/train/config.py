@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.models import ModelConfig
 
 

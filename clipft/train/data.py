@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from clipft.collect.config import ConfigError
 from clipft.collect.dataset import CLIPFT_META, IMAGE_KEY, DatasetMeta
 from clipft.collect.integrity import check_dataset
+from clipft.errors import ConfigError
 
 
 @dataclass

@@ -15,7 +15,7 @@ import os
 import shutil
 from pathlib import Path
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 
 CHECKPOINTS = "checkpoints"
 METRICS = "metrics.jsonl"

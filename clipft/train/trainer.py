@@ -20,7 +20,7 @@ from pathlib import Path
 
 import torch
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.interrupt import StopRequest
 from clipft.train.config import TrainConfig
 from clipft.train.data import TaskFrames, load_task_frames, sample_groups, sample_pairs, split_by_episode
