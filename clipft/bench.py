@@ -213,7 +213,8 @@ def measure_train(architecture: str, pairs: int, steps: int, warmup: int = 1, gr
     import torch
 
     from clipft.models import ModelConfig, load_model
-    from clipft.train.trainer import PairEncoder, PromptTable, draw_batch, image_statistics, pair_loss
+    from clipft.preprocess import image_statistics
+    from clipft.train.trainer import PairEncoder, PromptTable, draw_batch, pair_loss
 
     torch.manual_seed(0)
     model, _config, image_size, tokenizer = load_model(ModelConfig(architecture=architecture))
@@ -311,14 +312,14 @@ def measure_eval(
     """
     import torch
 
-    from clipft.control.clip_scorer import ClipScorer, preprocess_images
+    from clipft.control.clip_scorer import ClipScorer
     from clipft.control.closed_loop import GoalScorer, run_trials
     from clipft.control.controller import ControllerConfig
     from clipft.control.sim_world import SimWorld
     from clipft.models import ModelConfig, load_model
+    from clipft.preprocess import normalise_images, preprocess_images
     from clipft.sim.metaworld_scene import Variation
     from clipft.tasks import resolve_tasks
-    from clipft.train.trainer import normalise_images
 
     task = resolve_tasks(task_name)[0]
     variations = [Variation.for_episode(0, trial) for trial in range(trials)]
@@ -544,13 +545,12 @@ def measure_score(architecture: str, frames: int, batch_size: int = 64, image_si
     """
     import torch
 
-    from clipft.control.clip_scorer import preprocess_images
     from clipft.models import ModelConfig
+    from clipft.preprocess import normalise_images, preprocess_images
     from clipft.score import ProgressModel
     from clipft.score.command import score
     from clipft.score.config import ScoreConfig
     from clipft.tasks import TASKS
-    from clipft.train.trainer import normalise_images
 
     task = TASKS["drawer-open"]
     torch.manual_seed(0)

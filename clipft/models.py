@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from clipft.errors import ModelError
+from clipft.preprocess import check_crop
 
 MODEL_CONFIG_DIR = Path(__file__).parent / "model_configs"
 SCHEMAS = ("hf-hub:", "local-dir:")
@@ -58,19 +59,6 @@ class ModelConfig:
             check_crop(self.image_crop)
 
 
-def check_crop(crop, image_shape: tuple[int, int] | None = None) -> None:
-    """A crop is [left, top, right, bottom] with left < right and top < bottom, inside (height, width)."""
-    if len(crop) != 4 or not (0 <= crop[0] < crop[2] and 0 <= crop[1] < crop[3]):
-        raise ModelError(
-            f"model.image_crop {list(crop)} must be [left, top, right, bottom] pixels with left < right and "
-            "top < bottom (e.g. [56, 28, 224, 196]), or [] for the whole image"
-        )
-    if image_shape is not None and (crop[2] > image_shape[1] or crop[3] > image_shape[0]):
-        raise ModelError(
-            f"model.image_crop {list(crop)} reaches outside the {image_shape[1]}x{image_shape[0]} camera image"
-        )
-
-
 def image_crop_of(config: ModelConfig) -> list[int]:
     """The crop the model's images get: the config's, else the one its ``local-dir:`` export recorded."""
     import json
@@ -83,19 +71,6 @@ def image_crop_of(config: ModelConfig) -> list[int]:
             if info.is_file():
                 return list(json.loads(info.read_text()).get("image_crop", []))
     return []
-
-
-def crop_and_resize(image, crop: list[int], size: int):
-    """A PIL image cropped to ``crop`` (if any), then resized to size x size with bicubic filtering:
-    the one preprocessing of camera images, shared by training, evaluation and control."""
-    from PIL import Image
-
-    if crop:
-        check_crop(crop, (image.height, image.width))
-        image = image.crop(tuple(crop))
-    if image.size != (size, size):
-        image = image.resize((size, size), Image.Resampling.BICUBIC)
-    return image
 
 
 _registered = False

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import torch
 
-from clipft.control.clip_scorer import ClipScorer, preprocess_images
+from clipft.control.clip_scorer import ClipScorer
 from clipft.models import ModelConfig
+from clipft.preprocess import normalise_images, preprocess_images
 from clipft.train.loss import similarity_difference
-from clipft.train.trainer import normalise_images
 
 
 @dataclass

@@ -239,8 +239,8 @@ def test_a_cropped_run_records_its_crop_and_the_scorer_sees_what_training_saw(da
     import pandas as pd
     from PIL import Image
 
-    from clipft.control.clip_scorer import ClipScorer, preprocess_images
-    from clipft.models import crop_and_resize
+    from clipft.control.clip_scorer import ClipScorer
+    from clipft.preprocess import crop_and_resize, preprocess_images
     from clipft.train.data import _decode
 
     crop = [8, 4, 56, 60]  # of the 64-px camera images

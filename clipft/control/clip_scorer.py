@@ -12,19 +12,9 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from clipft.models import ModelConfig, crop_and_resize, image_crop_of, load_model
+from clipft.models import ModelConfig, image_crop_of, load_model
+from clipft.preprocess import image_statistics, normalise_images, preprocess_images
 from clipft.train.loss import similarity_difference
-from clipft.train.trainer import image_statistics, normalise_images
-
-
-def preprocess_images(images: np.ndarray, size: int, crop: list[int] | None = None) -> torch.Tensor:
-    """(K, H, W, 3) uint8 -> (K, 3, size, size) uint8, cropped and resized as the training data was."""
-    from PIL import Image
-
-    if images.shape[1:3] == (size, size) and not crop:
-        return torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))
-    resized = [np.asarray(crop_and_resize(Image.fromarray(image), crop or [], size)) for image in images]
-    return torch.from_numpy(np.stack(resized).transpose(0, 3, 1, 2).copy())
 
 
 class ClipScorer:

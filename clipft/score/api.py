@@ -27,8 +27,9 @@ import numpy as np
 import torch
 import torch.nn.functional as functional
 
-from clipft.control.clip_scorer import ClipScorer, preprocess_images
+from clipft.control.clip_scorer import ClipScorer
 from clipft.models import ModelConfig
+from clipft.preprocess import preprocess_images
 from clipft.train.loss import similarity_difference
 
 

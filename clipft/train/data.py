@@ -74,7 +74,7 @@ def resolve_dataset_root(source: str) -> Path:
 def _decode(png: bytes, size: int, crop: list[int] | None = None) -> np.ndarray:
     from PIL import Image
 
-    from clipft.models import crop_and_resize
+    from clipft.preprocess import crop_and_resize
 
     image = crop_and_resize(Image.open(io.BytesIO(png)).convert("RGB"), crop or [], size)
     return np.asarray(image).transpose(2, 0, 1)

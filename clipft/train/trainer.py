@@ -22,6 +22,7 @@ import torch
 
 from clipft.errors import ConfigError
 from clipft.interrupt import StopRequest
+from clipft.preprocess import encode_frames, image_statistics, normalise_images
 from clipft.train.config import TrainConfig
 from clipft.train.data import TaskFrames, load_task_frames, sample_groups, sample_pairs, split_by_episode
 from clipft.train.loss import (
@@ -93,19 +94,6 @@ class PromptTable:
         self.tokens = tokenizer(self.texts)
 
 
-def normalise_images(images: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
-    """uint8 (B, 3, S, S) -> the model's normalised float input (open_clip's ToTensor + Normalize)."""
-    return (images.float() / 255.0 - mean) / std
-
-
-def image_statistics(model) -> tuple[torch.Tensor, torch.Tensor]:
-    from open_clip.constants import OPENAI_DATASET_MEAN, OPENAI_DATASET_STD
-
-    mean = getattr(model.visual, "image_mean", None) or OPENAI_DATASET_MEAN
-    std = getattr(model.visual, "image_std", None) or OPENAI_DATASET_STD
-    return torch.tensor(mean).view(1, 3, 1, 1), torch.tensor(std).view(1, 3, 1, 1)
-
-
 def validation_pairs(tasks: list[TaskFrames], count: int, seed: int) -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
     """Fixed random validation pairs per task (the same at every evaluation of a run)."""
     generator = torch.Generator().manual_seed(_seed(seed, "validation"))
@@ -114,15 +102,6 @@ def validation_pairs(tasks: list[TaskFrames], count: int, seed: int) -> dict[str
         _, first, second = sample_pairs([task], count, generator)
         pairs[task.name] = (first, second)
     return pairs
-
-
-@torch.no_grad()
-def encode_frames(model, images: torch.Tensor, mean, std, device, batch_size: int = 256) -> torch.Tensor:
-    features = []
-    for start in range(0, len(images), batch_size):
-        batch = normalise_images(images[start : start + batch_size], mean, std).to(device)
-        features.append(model.encode_image(batch).float().cpu())
-    return torch.cat(features)
 
 
 @torch.no_grad()
