@@ -9,7 +9,7 @@ import torch
 from clipft.control.clip_scorer import ClipScorer
 from clipft.models import ModelConfig
 from clipft.preprocess import normalise_images, preprocess_images
-from clipft.train.loss import similarity_difference
+from clipft.scoring import similarity_difference
 
 
 @dataclass

@@ -93,7 +93,7 @@ class SumEncoder(torch.nn.Module):
 
 
 def test_pair_loss_adds_the_weighted_tie_term():
-    from clipft.train.loss import similarity_difference
+    from clipft.scoring import similarity_difference
     from clipft.train.trainer import PairBatch, pair_loss
 
     generator = torch.Generator().manual_seed(0)

@@ -1,4 +1,4 @@
-"""The paper's loss and text accuracy on hand-made features (known answers), and pair labels."""
+"""The paper's loss on hand-made features (known answers), pair labels and pair drawing."""
 
 import math
 
@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from clipft.train.data import TaskFrames, sample_pairs, split_by_episode
-from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets, similarity_difference, text_accuracy
+from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets
 
 
 def test_pair_targets_follow_the_paper():
@@ -55,18 +55,6 @@ def test_in_batch_loss_known_answer():
     # rows h2-h1 -> [1, -1, 0], h1-h2 -> [-1, 1, 0]; each row's target has logit 1
     expected = -math.log(math.e / (math.e + math.exp(-1) + 1))
     assert float(loss) == pytest.approx(expected)
-
-
-def test_text_accuracy_on_hand_made_features():
-    g = torch.tensor([[1.0, 0.0], [-1.0, 0.0]])
-    h1 = torch.tensor([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0], [2.0, 1.0]])
-    h2 = torch.tensor([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 1.0]])
-    y1 = torch.tensor([-0.1, -0.1, -0.3, -0.2])  # pair 0: 1 nearer, h1 - h2 along g1 -> right
-    y2 = torch.tensor(
-        [-0.2, -0.2, -0.1, -0.2]
-    )  # pair 1: 1 nearer but h1 - h2 along g2 -> wrong; pair 2 right; pair 3 tie -> right
-    assert similarity_difference(h1[:1], h2[:1], g).item() == pytest.approx(2.0)
-    assert text_accuracy(h1, h2, g, y1, y2) == pytest.approx(0.75)
 
 
 def frames(episodes, y=None):

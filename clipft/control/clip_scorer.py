@@ -14,7 +14,7 @@ import torch
 
 from clipft.models import ModelConfig, image_crop_of, load_model
 from clipft.preprocess import image_statistics, normalise_images, preprocess_images
-from clipft.train.loss import similarity_difference
+from clipft.scoring import similarity_difference
 
 
 class ClipScorer:

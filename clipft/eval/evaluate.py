@@ -598,7 +598,7 @@ GAP_LABELS = ("< 0.5 cm", "0.5-1 cm", "1-2 cm", "2-5 cm", ">= 5 cm")
 
 def accuracy_by_gap(correct, gap) -> dict[str, list]:
     """{bin label: [accuracy or None, pairs]} of per-pair correctness (bool) binned by |y2 - y1| (m)."""
-    from clipft.train.loss import binned_share
+    from clipft.scoring import binned_share
 
     return binned_share(correct, np.ones(len(correct), dtype=bool), gap, GAP_EDGES, GAP_LABELS)
 
@@ -608,8 +608,8 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
     it, A by |y2 - y1| (``accuracy_by_gap``)."""
     import torch
 
+    from clipft.scoring import margin_correct, similarity_difference
     from clipft.train.data import load_task_frames, sample_pairs
-    from clipft.train.loss import margin_correct, similarity_difference
 
     table: dict = {}
     by_gap: dict = {}

@@ -30,7 +30,7 @@ import torch.nn.functional as functional
 from clipft.control.clip_scorer import ClipScorer
 from clipft.models import ModelConfig
 from clipft.preprocess import preprocess_images
-from clipft.train.loss import similarity_difference
+from clipft.scoring import similarity_difference
 
 
 @dataclass

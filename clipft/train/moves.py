@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from clipft.scoring import binned_share, similarity_difference
 from clipft.train.data import TaskFrames, load_task_frames
-from clipft.train.loss import binned_share, similarity_difference
 
 MOVE_COLUMNS = ("robot_position", "object_position", "success_distance", "rollout_step")
 """Columns of a move dataset kept beside the images."""

@@ -23,15 +23,10 @@ import torch
 from clipft.errors import ConfigError
 from clipft.interrupt import StopRequest
 from clipft.preprocess import encode_frames, image_statistics, normalise_images
+from clipft.scoring import similarity_difference, text_accuracy
 from clipft.train.config import TrainConfig
 from clipft.train.data import TaskFrames, load_task_frames, sample_groups, sample_pairs, split_by_episode
-from clipft.train.loss import (
-    feature_difference_loss,
-    in_batch_loss,
-    pair_targets,
-    similarity_difference,
-    text_accuracy,
-)
+from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets
 from clipft.train.moves import Moves, find_moves, load_moves, move_margins, move_signal_metrics
 from clipft.train.run_folder import (
     METRICS,
