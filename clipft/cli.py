@@ -482,7 +482,7 @@ def _run(argv: list[str]) -> int:
     from lerobot.utils.import_utils import register_third_party_plugins
 
     register_third_party_plugins()  # robot types of installed LeRobot plugins
-    from clipft.robots.fiducial import FiducialError
+    from clipft.errors import FiducialError
     from clipft.robots.run import RunConfig, run_robot
     from clipft.robots.safety import LostFrame
 
@@ -506,7 +506,7 @@ def _record(argv: list[str]) -> int:
     from lerobot.utils.import_utils import register_third_party_plugins
 
     register_third_party_plugins()
-    from clipft.robots.fiducial import FiducialError
+    from clipft.errors import FiducialError
     from clipft.robots.record import RecordConfig, record
     from clipft.robots.safety import LostFrame
 

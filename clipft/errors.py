@@ -17,3 +17,7 @@ class ModelError(ValueError):
 
 class TaskError(ValueError):
     """A task name or task definition that cannot be used."""
+
+
+class FiducialError(RuntimeError):
+    """Markers missing from an image, or a calibration that cannot be used."""

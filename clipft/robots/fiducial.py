@@ -26,20 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-DICTIONARY = "DICT_4X4_50"
-"""The ArUco dictionary clipft prints and detects (small markers, robust at low resolution)."""
-
-
-class FiducialError(RuntimeError):
-    """Markers missing from an image, or a calibration that cannot be used."""
-
-
-def _cv2():
-    try:
-        import cv2
-    except ImportError as error:  # pragma: no cover - installed by make install
-        raise FiducialError("fiducial positions need OpenCV: pip install opencv-python-headless") from error
-    return cv2
+from clipft.errors import FiducialError
+from clipft.sim.markers import DICTIONARY, opencv
 
 
 @dataclass
@@ -129,7 +117,7 @@ class TableFrame:
 
 def detect_markers(image: np.ndarray) -> dict[int, np.ndarray]:
     """ArUco markers in an RGB (or grey) image: {id: (4, 2) corner pixels}."""
-    cv2 = _cv2()
+    cv2 = opencv()
     grey = image if image.ndim == 2 else cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2GRAY)
     detector = cv2.aruco.ArucoDetector(
         cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, DICTIONARY)), cv2.aruco.DetectorParameters()
@@ -153,7 +141,7 @@ def detect_markers(image: np.ndarray) -> dict[int, np.ndarray]:
 
 def calibrate(image: np.ndarray, intrinsics: CameraIntrinsics, references: list[ReferenceMarker]) -> TableFrame:
     """The camera pose from the reference markers seen in ``image`` (at least two must be visible)."""
-    cv2 = _cv2()
+    cv2 = opencv()
     seen = detect_markers(image)
     visible = [marker for marker in references if marker.id in seen]
     if len(visible) < 2:
@@ -189,7 +177,7 @@ def marker_centre_pixel(corners: np.ndarray) -> np.ndarray:
 
 def _on_plane(frame: TableFrame, pixels: np.ndarray, height: float) -> np.ndarray:
     """Table-frame points (N, 3) where the viewing rays of ``pixels`` (N, 2) meet the plane z = height."""
-    cv2 = _cv2()
+    cv2 = opencv()
     intrinsics = frame.intrinsics
     normalised = cv2.undistortPoints(
         np.asarray(pixels, dtype=np.float64).reshape(-1, 1, 2), intrinsics.matrix(), np.asarray(intrinsics.distortion)
@@ -218,7 +206,7 @@ def marker_yaw(frame: TableFrame, corners: np.ndarray, height: float) -> float:
 
 def homography_position(frame: TableFrame, image: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """The table-plane homography estimate (ignores the marker's height; for comparison only)."""
-    cv2 = _cv2()
+    cv2 = opencv()
     seen = detect_markers(image)
     visible = [marker for marker in frame.references if marker.id in seen]
     source = np.concatenate([seen[marker.id] for marker in visible])
@@ -259,19 +247,3 @@ class MarkerPositionSource:
             raise FiducialError(f"marker {marker_id} is not in view")
         height = self.heights[marker_id]
         return marker_position(self.frame, seen[marker_id], height), marker_yaw(self.frame, seen[marker_id], height)
-
-
-def marker_png(marker_id: int, pixels: int = 120, border: int = 20) -> bytes:
-    """A printable marker image (PNG bytes) with a white quiet zone of ``border`` pixels."""
-    import io
-
-    from PIL import Image
-
-    cv2 = _cv2()
-    marker = cv2.aruco.generateImageMarker(
-        cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, DICTIONARY)), marker_id, pixels
-    )
-    marker = np.pad(marker, border, constant_values=255)
-    stream = io.BytesIO()
-    Image.fromarray(marker).convert("RGB").save(stream, format="PNG")
-    return stream.getvalue()

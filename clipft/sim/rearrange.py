@@ -130,7 +130,7 @@ REFERENCE_MARKERS = {1: (-0.2, 0.09), 2: (0.2, 0.09), 3: (0.27, 0.40), 4: (-0.27
 MARKER_TILE = 0.06
 """Side (m) of a reference marker's tile; its black square is MARKER_BLACK of it."""
 MARKER_BLACK = 120 / 160
-"""Fraction of a tile that is the marker itself (``fiducial.marker_png``'s 120 px in 160)."""
+"""Fraction of a tile that is the marker itself (``markers.marker_png``'s 120 px in 160)."""
 RED_MARKER, YELLOW_MARKER = 0, 5
 """ArUco ids on the top faces of the red and yellow boxes (``markers=True``)."""
 
@@ -176,7 +176,7 @@ def _replace_once(xml: str, old: str, new: str) -> str:
 def _with_markers(xml: str) -> tuple[str, dict[str, bytes]]:
     """The box scene with ArUco markers: reference tiles on the table, one on each box's top face;
     the arm then grips the red box from behind so its marker stays visible."""
-    from clipft.robots.fiducial import marker_png
+    from clipft.sim.markers import marker_png
 
     ids = [RED_MARKER, YELLOW_MARKER, *REFERENCE_MARKERS]
     assets = {f"marker{i}.png": marker_png(i) for i in ids}
