@@ -96,7 +96,8 @@ def small_run(output, **changes) -> PPOConfig:
 
 @pytest.mark.metaworld
 def test_smoke_training_is_interrupted_saved_and_resumed(tmp_path):
-    from clipft.baseline.ppo import CHECKPOINTS, PaperPPO, latest_checkpoint, load_policy, train_ppo
+    from clipft.baseline.ppo import PaperPPO, latest_checkpoint, load_policy, train_ppo
+    from clipft.train.run_folder import CHECKPOINTS
 
     config = small_run(tmp_path / "run")
     interrupt = Progress(on_update=lambda updates: updates == 1 and os.kill(os.getpid(), signal.SIGINT))

@@ -24,10 +24,8 @@ installed), which ``clipft eval`` takes as a column (``kind: ppo``).
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
-import shutil
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -47,11 +45,17 @@ from clipft.errors import ConfigError
 from clipft.interrupt import StopRequest
 from clipft.sim.metaworld_scene import VARIATIONS_PER_SEED, MetaWorldScene, Observation, Variation, load_simulator
 from clipft.tasks import TaskSpec, resolve_tasks
-from clipft.train.trainer import metrics_to_csv
+from clipft.train.run_folder import (
+    METRICS,
+    append_metrics,
+    check_run_folder,
+    checkpoints,
+    metrics_to_csv,
+    save_config,
+    write_checkpoint,
+)
 
 POLICY = "policy.zip"
-CHECKPOINTS = "checkpoints"
-METRICS = "metrics.jsonl"
 STATE = "state.json"
 MODEL = "model.zip"
 REWARD_NORMALIZER = "vec_normalize.pkl"
@@ -364,61 +368,32 @@ _RESUMABLE_CHANGES = ("resume", "episodes", "checkpoint_every", "keep_checkpoint
 
 
 def latest_checkpoint(run: Path) -> Path | None:
-    folder = run / CHECKPOINTS
-    found = sorted(folder.glob("episode-*")) if folder.exists() else []
-    complete = [path for path in found if (path / STATE).is_file() and (path / MODEL).is_file()]
+    complete = [path for path in checkpoints(run, "episode", STATE) if (path / MODEL).is_file()]
     return complete[-1] if complete else None
 
 
 def prepare_run(cfg: PPOConfig) -> Path | None:
     """Check the run folder; return the checkpoint to resume from (or None). Never overwrites."""
-    import draccus
-
-    run = Path(cfg.output)
-    if run.exists() and any(run.iterdir()) and not cfg.resume:
-        raise ConfigError(f"{run} already holds a run; pass --resume to continue it, or choose another --output")
+    check_run_folder(cfg, PPOConfig, "clipft baseline ppo", _RESUMABLE_CHANGES)
     if not cfg.resume:
         return None
-    saved_path = run / "config.yaml"
-    if saved_path.is_file():
-        with saved_path.open() as stream:
-            saved = dataclasses.asdict(draccus.load(PPOConfig, stream))
-        current = dataclasses.asdict(cfg)
-        differing = [key for key in current if key not in _RESUMABLE_CHANGES and saved.get(key) != current[key]]
-        if differing:
-            raise ConfigError(
-                f"--resume: {run} was started with other settings ({', '.join(differing)}); "
-                f"resume it with `clipft baseline ppo {saved_path} --resume`"
-            )
-    return latest_checkpoint(run)
-
-
-def save_config(cfg: PPOConfig, path: Path) -> None:
-    import draccus
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w") as stream:
-        stream.write(f"# Repeat: clipft baseline ppo {path}   (continue it: add --resume)\n")
-        draccus.dump(dataclasses.replace(cfg, resume=False), stream)
+    return latest_checkpoint(Path(cfg.output))
 
 
 def save_checkpoint(model: PaperPPO, run: Path, state: dict, keep: int) -> Path:
-    """checkpoints/episode-N: the model zip, then state.json (written last: marks it complete)."""
-    folder = run / CHECKPOINTS / f"episode-{state['episodes']:07d}"
-    if folder.exists():
-        shutil.rmtree(folder)
-    folder.mkdir(parents=True)
-    timesteps = model.num_timesteps
-    model.num_timesteps = state["timesteps"]
-    model.save(folder / MODEL)
-    model.num_timesteps = timesteps
-    normalizer = model.get_vec_normalize_env()
-    if normalizer is not None:
-        normalizer.save(str(folder / REWARD_NORMALIZER))
-    (folder / STATE).write_text(json.dumps(state) + "\n")
-    for old in sorted((run / CHECKPOINTS).glob("episode-*"))[:-keep]:
-        shutil.rmtree(old)
-    return folder
+    """checkpoints/episode-N (``run_folder.write_checkpoint``): the model zip and the reward
+    normaliser, then state.json (written last: marks it complete)."""
+
+    def write(folder: Path) -> None:
+        timesteps = model.num_timesteps
+        model.num_timesteps = state["timesteps"]
+        model.save(folder / MODEL)
+        model.num_timesteps = timesteps
+        normalizer = model.get_vec_normalize_env()
+        if normalizer is not None:
+            normalizer.save(str(folder / REWARD_NORMALIZER))
+
+    return write_checkpoint(run, "episode", state["episodes"], write, STATE, json.dumps(state) + "\n", keep)
 
 
 def _torch_seed(seed: int, episodes: int) -> int:
@@ -444,7 +419,7 @@ def train_ppo(cfg: PPOConfig, progress_factory=None) -> PPOResult:
         model._last_obs = None  # start the new environments with a reset
     else:
         model = build_model(cfg, env, tasks)
-        save_config(cfg, run / "config.yaml")
+        save_config(cfg, run / "config.yaml", "clipft baseline ppo")
     model.set_logger(Logger(folder=None, output_formats=[]))
     model.set_random_seed(_torch_seed(cfg.seed, state["episodes"]))  # fresh action noise after a resume
 
@@ -493,8 +468,7 @@ def train_ppo(cfg: PPOConfig, progress_factory=None) -> PPOResult:
                 **{f"success/{name}": float(np.mean(values)) for name, values in per_task.items() if values},
                 **{key: float(value) for key, value in model.logger.name_to_value.items() if key.startswith("train/")},
             }
-            with (run / METRICS).open("a") as stream:
-                stream.write(json.dumps(row) + "\n")
+            append_metrics(run, row)
             progress.update(len(finished))
             progress.set_postfix(
                 success=f"{row['success_last_100']:.2f}" if recent else "-", steps_per_s=f"{row['steps_per_s']:.0f}"

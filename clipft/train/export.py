@@ -36,7 +36,7 @@ def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[
     from open_clip.push_to_hf_hub import save_config_for_hf
 
     from clipft.models import describe_source, image_crop_of
-    from clipft.train.trainer import METRICS, metrics_to_csv
+    from clipft.train.run_folder import METRICS, metrics_to_csv
 
     export = run / "export"
     staging = run / "export.tmp"

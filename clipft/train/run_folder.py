@@ -1,26 +1,34 @@
-"""A training run's folder: its saved config, checkpoints and metrics, safe against kill -9.
+"""A run's folder: its saved config, checkpoints and metrics, safe against kill -9.
 
-A checkpoint is written into a hidden temporary folder, its files flushed to disk, and renamed
-to ``checkpoints/step-N`` only when complete, so ``--resume`` never sees a half-written one; old
-checkpoints are removed only after the new one is in place, so the last complete checkpoint
-always survives. On resume, metrics logged after that checkpoint (by a run killed later) are
-dropped: the resumed run logs those steps again.
+One module for the folder rules the trainer (``clipft train``) and the PPO baseline
+(``clipft baseline ppo``) share. A run folder is never overwritten: a folder that holds a run is
+refused unless ``--resume`` is passed, and a resumed run must have the settings it was started
+with. ``config.yaml`` is written atomically. A checkpoint is written into a hidden temporary
+folder, its files flushed to disk, its state file written last, and renamed to
+``checkpoints/<prefix>-N`` only when complete, so ``--resume`` never sees a half-written one;
+old checkpoints are removed only after the new one is in place, so the last complete checkpoint
+always survives. Metrics are one JSON row per line in ``metrics.jsonl`` (and ``metrics.csv``
+written from it); on the trainer's resume the rows logged after its checkpoint (by a run killed
+later) are dropped: the resumed run logs those steps again.
 """
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import json
 import os
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 from clipft.errors import ConfigError
 
 CHECKPOINTS = "checkpoints"
+CONFIG = "config.yaml"
 METRICS = "metrics.jsonl"
 STATE = "trainer_state.json"
-"""Written last inside a checkpoint: the step it holds."""
+"""Written last inside a trainer checkpoint: the step it holds."""
 
 
 def _fsync_tree(folder: Path) -> None:
@@ -46,47 +54,82 @@ def _step_of(path: Path) -> int:
     return int(path.name.split("-")[1])
 
 
-def checkpoints(run: Path) -> list[Path]:
-    """Complete checkpoints of ``run``, oldest first."""
+def checkpoints(run: Path, prefix: str = "step", state: str = STATE) -> list[Path]:
+    """Complete checkpoints ``<prefix>-N`` of ``run`` (those holding their ``state`` file), oldest first."""
     folder = run / CHECKPOINTS
     if not folder.exists():
         return []
-    found = [path for path in folder.glob("step-*") if path.name.split("-")[1].isdigit() and (path / STATE).is_file()]
+    found = [
+        path for path in folder.glob(f"{prefix}-*") if path.name.split("-")[1].isdigit() and (path / state).is_file()
+    ]
     return sorted(found, key=_step_of)
 
 
 def latest_checkpoint(run: Path) -> Path | None:
+    """The trainer's newest complete checkpoint (None if none)."""
     complete = checkpoints(run)
     return complete[-1] if complete else None
 
 
+def checkpoint_paths(run: Path, prefix: str, number: int) -> tuple[Path, Path]:
+    """(``checkpoints/<prefix>-N``, the hidden partial folder its files are written into first)."""
+    folder = run / CHECKPOINTS / f"{prefix}-{number:07d}"
+    return folder, folder.with_name(f".{folder.name}.partial")
+
+
+def commit_checkpoint(partial: Path, folder: Path, state: str, state_text: str, keep: int) -> Path:
+    """Make the written ``partial`` folder the checkpoint ``folder``: the ``state`` file last,
+    everything fsynced, one rename; then keep the newest ``keep`` and drop partials of killed runs."""
+    (partial / state).write_text(state_text)
+    _fsync_tree(partial)
+    replaced = folder.with_name(f".{folder.name}.replaced")
+    if folder.exists():  # the same step saved again (a stop right after a scheduled checkpoint)
+        os.replace(folder, replaced)
+    os.replace(partial, folder)
+    _fsync_directory(folder.parent)
+    if replaced.exists():
+        shutil.rmtree(replaced)
+    prefix = folder.name.split("-")[0]
+    for old in checkpoints(folder.parent.parent, prefix, state)[:-keep]:
+        shutil.rmtree(old)
+    for leftover in folder.parent.glob(f".{prefix}-*"):  # partial folders of killed runs
+        if leftover.name != partial.name:
+            shutil.rmtree(leftover, ignore_errors=True)
+    return folder
+
+
+def write_checkpoint(
+    run: Path, prefix: str, number: int, write: Callable[[Path], None], state: str, state_text: str, keep: int
+) -> Path:
+    """A one-process checkpoint ``checkpoints/<prefix>-N``: ``write(partial)`` writes its files,
+    then :func:`commit_checkpoint`."""
+    folder, partial = checkpoint_paths(run, prefix, number)
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir(parents=True)
+    write(partial)
+    return commit_checkpoint(partial, folder, state, state_text, keep)
+
+
 def save_checkpoint(accelerator, run: Path, step: int, keep: int) -> Path:
-    """Write ``checkpoints/step-N`` atomically: accelerate's ``save_state`` into ``.step-N.partial``,
-    ``trainer_state.json`` last, everything fsynced, then one rename; then keep the newest ``keep``."""
-    folder = run / CHECKPOINTS / f"step-{step:07d}"
-    partial = folder.with_name(f".{folder.name}.partial")
+    """The trainer's ``checkpoints/step-N``: accelerate's ``save_state`` (every process) into the
+    partial folder, then :func:`commit_checkpoint` with ``trainer_state.json`` on the main process."""
+    folder, partial = checkpoint_paths(run, "step", step)
     if accelerator.is_main_process and partial.exists():
         shutil.rmtree(partial)
     accelerator.wait_for_everyone()
     accelerator.save_state(str(partial))
     accelerator.wait_for_everyone()
     if accelerator.is_main_process:
-        (partial / STATE).write_text(json.dumps({"step": step}) + "\n")
-        _fsync_tree(partial)
-        replaced = folder.with_name(f".{folder.name}.replaced")
-        if folder.exists():  # the same step saved again (a stop right after a scheduled checkpoint)
-            os.replace(folder, replaced)
-        os.replace(partial, folder)
-        _fsync_directory(folder.parent)
-        if replaced.exists():
-            shutil.rmtree(replaced)
-        for old in checkpoints(run)[:-keep]:
-            shutil.rmtree(old)
-        for leftover in folder.parent.glob(".step-*"):  # partial folders of killed runs
-            if leftover.name != partial.name:
-                shutil.rmtree(leftover, ignore_errors=True)
+        commit_checkpoint(partial, folder, STATE, json.dumps({"step": step}) + "\n", keep)
     accelerator.wait_for_everyone()
     return folder
+
+
+def append_metrics(run: Path, row: dict) -> None:
+    """One row appended to ``metrics.jsonl``."""
+    with (run / METRICS).open("a") as stream:
+        stream.write(json.dumps(row) + "\n")
 
 
 def trim_metrics(run: Path, step: int) -> None:
@@ -109,50 +152,62 @@ def trim_metrics(run: Path, step: int) -> None:
     os.replace(temporary, path)
 
 
-def _comparable(config: dict) -> dict:
-    return {key: value for key, value in config.items() if key not in ("resume",)}
+def metrics_to_csv(run: Path, leading: tuple[str, ...] = ("step",)) -> Path:
+    """metrics.jsonl -> metrics.csv (one column per key seen; the ``leading`` keys first)."""
+    rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines() if line.strip()]
+    columns = sorted({key for row in rows for key in row}, key=lambda key: (key not in leading, key))
+    path = run / "metrics.csv"
+    with path.open("w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
 
 
-def prepare_run_folder(cfg) -> Path | None:
-    """Check the run folder; return the checkpoint to resume from (or None). Never overwrites.
-
-    On resume, metrics logged after that checkpoint are dropped (:func:`trim_metrics`).
-    """
+def check_run_folder(cfg, config_type, command: str, resumable: tuple[str, ...] = ("resume",)) -> None:
+    """Refuse a folder that holds a run unless ``cfg.resume``; on resume, refuse settings that differ
+    from the saved ``config.yaml`` (except the ``resumable`` ones), naming them and the command to use."""
     import draccus
 
-    from clipft.train.config import TrainConfig
-
     run = Path(cfg.output)
-    saved_config = run / "config.yaml"
+    saved_config = run / CONFIG
     if run.exists() and any(run.iterdir()) and not cfg.resume:
         raise ConfigError(f"{run} already holds a run; pass --resume to continue it, or choose another --output")
     if cfg.resume and saved_config.is_file():
         with saved_config.open() as stream:
-            saved = draccus.load(TrainConfig, stream)
-        if _comparable(dataclasses.asdict(saved)) != _comparable(dataclasses.asdict(cfg)):
-            differing = [
-                key
-                for key, value in _comparable(dataclasses.asdict(cfg)).items()
-                if dataclasses.asdict(saved).get(key) != value
-            ]
+            saved = dataclasses.asdict(draccus.load(config_type, stream))
+        current = dataclasses.asdict(cfg)
+        differing = [key for key, value in current.items() if key not in resumable and saved.get(key) != value]
+        if differing:
             raise ConfigError(
                 f"--resume: {run} was started with other settings ({', '.join(differing)}); "
-                f"resume it with `clipft train {saved_config} --resume`"
+                f"resume it with `{command} {saved_config} --resume`"
             )
+
+
+def prepare_run_folder(cfg) -> Path | None:
+    """Check the trainer's run folder; return the checkpoint to resume from (or None). Never overwrites.
+
+    On resume, metrics logged after that checkpoint are dropped (:func:`trim_metrics`).
+    """
+    from clipft.train.config import TrainConfig
+
+    check_run_folder(cfg, TrainConfig, "clipft train")
     if not cfg.resume:
         return None
+    run = Path(cfg.output)
     checkpoint = latest_checkpoint(run)
     trim_metrics(run, _step_of(checkpoint) if checkpoint is not None else 0)
     return checkpoint
 
 
-def save_config(cfg, path: Path) -> None:
+def save_config(cfg, path: Path, command: str = "clipft train") -> None:
     """Write the resolved config (atomically: a killed run never leaves half a config.yaml)."""
     import draccus
 
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(path.name + ".tmp")
     with temporary.open("w") as stream:
-        stream.write(f"# Repeat: clipft train {path}   (continue it: add --resume)\n")
+        stream.write(f"# Repeat: {command} {path}   (continue it: add --resume)\n")
         draccus.dump(dataclasses.replace(cfg, resume=False), stream)
     os.replace(temporary, path)

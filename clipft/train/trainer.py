@@ -10,9 +10,7 @@ ends with the same weights as an uninterrupted one. Ctrl-C saves a checkpoint fi
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -28,12 +26,7 @@ from clipft.train.config import TrainConfig
 from clipft.train.data import TaskFrames, load_task_frames, sample_groups, sample_pairs, split_by_episode
 from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets
 from clipft.train.moves import Moves, find_moves, load_moves, move_margins, move_signal_metrics
-from clipft.train.run_folder import (
-    METRICS,
-    prepare_run_folder,
-    save_checkpoint,
-    save_config,
-)
+from clipft.train.run_folder import METRICS, append_metrics, prepare_run_folder, save_checkpoint, save_config
 
 EXPORT = "export"
 
@@ -670,8 +663,7 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
 def _append_metrics(path: Path, row: dict, accelerator, tensorboard=None) -> None:
     if not accelerator.is_main_process:
         return
-    with path.open("a") as stream:
-        stream.write(json.dumps(row) + "\n")
+    append_metrics(path.parent, row)
     if tensorboard is not None:
         for key, value in row.items():
             if key != "step":
@@ -687,15 +679,3 @@ def _tensorboard_writer(cfg: TrainConfig, run: Path, accelerator):
     except ImportError as error:
         raise ConfigError("tensorboard: true needs the tensorboard package (pip install tensorboard)") from error
     return SummaryWriter(str(run / "tensorboard"))
-
-
-def metrics_to_csv(run: Path, leading: tuple[str, ...] = ("step",)) -> Path:
-    """metrics.jsonl -> metrics.csv (one column per key seen; the ``leading`` keys first)."""
-    rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines() if line.strip()]
-    columns = sorted({key for row in rows for key in row}, key=lambda key: (key not in leading, key))
-    path = run / "metrics.csv"
-    with path.open("w", newline="") as stream:
-        writer = csv.DictWriter(stream, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
-    return path
