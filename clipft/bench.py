@@ -214,7 +214,8 @@ def measure_train(architecture: str, pairs: int, steps: int, warmup: int = 1, gr
 
     from clipft.models import ModelConfig, load_model
     from clipft.preprocess import image_statistics
-    from clipft.train.trainer import PairEncoder, PromptTable, draw_batch, pair_loss
+    from clipft.train.batches import PromptTable, draw_batch
+    from clipft.train.loss import PairEncoder, pair_loss
 
     torch.manual_seed(0)
     model, _config, image_size, tokenizer = load_model(ModelConfig(architecture=architecture))
@@ -441,7 +442,9 @@ def measure_ppo(
     import torch
 
     from clipft.baseline.config import PPOConfig
-    from clipft.baseline.ppo import _UpdateHook, build_model, make_envs
+    from clipft.baseline.env import make_envs
+    from clipft.baseline.policy import build_model
+    from clipft.baseline.ppo import _UpdateHook
     from clipft.tasks import resolve_tasks
 
     cfg = PPOConfig(tasks=tasks, envs=envs, epochs=epochs, update_steps=update_steps // envs * envs, substeps=substeps)

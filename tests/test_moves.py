@@ -94,7 +94,8 @@ class SumEncoder(torch.nn.Module):
 
 def test_pair_loss_adds_the_weighted_tie_term():
     from clipft.scoring import similarity_difference
-    from clipft.train.trainer import PairBatch, pair_loss
+    from clipft.train.batches import PairBatch
+    from clipft.train.loss import pair_loss
 
     generator = torch.Generator().manual_seed(0)
     images = torch.rand((12, 3, 2, 2), generator=generator)
@@ -118,7 +119,7 @@ def test_pair_loss_adds_the_weighted_tie_term():
 
 
 def test_add_moves_appends_move_pairs_and_tie_pairs_with_their_frames():
-    from clipft.train.trainer import MovePool, PairBatch, _select, add_moves
+    from clipft.train.batches import MovePool, PairBatch, _select, add_moves
 
     frames = move_frames()
     frames.images = torch.arange(len(frames), dtype=torch.uint8).view(-1, 1, 1, 1).expand(-1, 3, 4, 4).contiguous()

@@ -16,7 +16,7 @@ from clipft.errors import ConfigError
 
 
 def test_policy_inputs_are_the_papers_vector():
-    from clipft.baseline.ppo import policy_inputs
+    from clipft.baseline.env import policy_inputs
 
     inputs = policy_inputs(2, 6, [0.1, 0.7, 0.15], [0.0, 0.6, 0.2], [0.1, 0.71, 0.15], [0.01, 0.6, 0.21])
     expected = [2 / 6, 0.1, 0.7, 0.15, 0.0, 0.6, 0.2, 0.1, 0.71, 0.15, 0.01, 0.6, 0.21]
@@ -54,7 +54,7 @@ def test_ppo_help_has_every_field(capsys):
 
 @pytest.mark.metaworld
 def test_environment_gives_the_inputs_of_the_scene():
-    from clipft.baseline.ppo import MultiTaskEnv
+    from clipft.baseline.env import MultiTaskEnv
     from clipft.tasks import resolve_tasks
 
     tasks = resolve_tasks("drawer-open,window-close")
@@ -96,7 +96,8 @@ def small_run(output, **changes) -> PPOConfig:
 
 @pytest.mark.metaworld
 def test_smoke_training_is_interrupted_saved_and_resumed(tmp_path):
-    from clipft.baseline.ppo import PaperPPO, latest_checkpoint, load_policy, train_ppo
+    from clipft.baseline.policy import PaperPPO, load_policy
+    from clipft.baseline.ppo import latest_checkpoint, train_ppo
     from clipft.train.run_folder import CHECKPOINTS
 
     config = small_run(tmp_path / "run")
@@ -181,7 +182,7 @@ def eval_suite(output, policy, **changes):
 
 @pytest.mark.metaworld
 def test_eval_has_a_ppo_column_on_the_same_trials(tmp_path, trained_policy):
-    from clipft.baseline.ppo import run_policy_trials
+    from clipft.baseline.rollout import run_policy_trials
     from clipft.eval.evaluate import evaluate, trial_variation
     from clipft.tasks import resolve_tasks
 
@@ -206,7 +207,7 @@ def test_eval_has_a_ppo_column_on_the_same_trials(tmp_path, trained_policy):
 
 @pytest.mark.metaworld
 def test_stochastic_ppo_actions_are_sampled_per_trial_and_repeat(trained_policy):
-    from clipft.baseline.ppo import load_policy, policy_actions
+    from clipft.baseline.policy import load_policy, policy_actions
     from clipft.eval.evaluate import trial_rngs
 
     policy = load_policy(trained_policy)

@@ -69,7 +69,7 @@ def test_a_clip_reward_without_weights_is_refused():
 
 @pytest.mark.metaworld
 def test_ppo_trains_on_the_clip_reward_of_rendered_frames(tiny_weights, tmp_path, monkeypatch):
-    from clipft.baseline import ppo
+    from clipft.baseline import policy
     from clipft.cli import main
 
     seen = []
@@ -89,4 +89,4 @@ def test_ppo_trains_on_the_clip_reward_of_rendered_frames(tiny_weights, tmp_path
     assert len(seen) == 40
     clip, metaworld = np.array(seen).T
     assert np.all(np.abs(clip) <= 2) and not np.allclose(clip, metaworld)
-    assert ppo.load_policy(output / "policy.zip").clipft_meta["reward"] == "clip"
+    assert policy.load_policy(output / "policy.zip").clipft_meta["reward"] == "clip"

@@ -101,7 +101,7 @@ def test_pairs_are_distinct_frames_of_one_task_and_respect_the_margin():
 
 
 def test_augmentation_moves_both_images_of_a_pair_alike():
-    from clipft.train.trainer import augment_pairs
+    from clipft.train.batches import augment_pairs
 
     generator = torch.Generator().manual_seed(0)
     base = torch.arange(3 * 8 * 8, dtype=torch.int64).view(1, 3, 8, 8).remainder(200).to(torch.uint8)
@@ -125,7 +125,7 @@ def test_augmentation_moves_both_images_of_a_pair_alike():
 
 
 def test_mirroring_flips_both_images_of_marked_pairs_only():
-    from clipft.train.trainer import augment_pairs
+    from clipft.train.batches import augment_pairs
 
     generator = torch.Generator().manual_seed(0)
     count = 64
@@ -191,7 +191,7 @@ def test_task_weights_set_each_tasks_share_of_the_pairs():
 
 
 def test_frame_groups_train_on_every_pair_inside_each_group():
-    from clipft.train.trainer import draw_batch
+    from clipft.train.batches import draw_batch
 
     def task(offset, count=12):  # each frame's picture encodes its y, so pairs can be traced back to frames
         y = [offset + index / 100 for index in range(count)]

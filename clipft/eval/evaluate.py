@@ -226,7 +226,8 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
         key = (batch.task, batch.scorer)
         steps = cfg.steps or task.episode_steps
         if scorer_configs[batch.scorer].kind == "ppo":  # a learned policy acts instead of the controller
-            from clipft.baseline.ppo import load_policy, run_policy_trials
+            from clipft.baseline.policy import load_policy
+            from clipft.baseline.rollout import run_policy_trials
 
             if batch.scorer not in scorers:
                 scorers[batch.scorer] = load_policy(scorer_configs[batch.scorer].policy)
@@ -377,7 +378,7 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
     # load every model once, up front: a bad checkpoint fails before any trial
     loaded = load_scorer_models(cfg.scorers)
     if any(scorer.kind == "ppo" for scorer in cfg.scorers):
-        from clipft.baseline.ppo import check_policy
+        from clipft.baseline.policy import check_policy
 
         for scorer in cfg.scorers:
             if scorer.kind == "ppo":
