@@ -5,8 +5,9 @@
 # pairs a step for the encoder work of 64; not the paper's sampling, data.group_size=0 is). Until 2026-12-15's
 # sixth sitting the recipe trained clipft-tiny-p32-224 (32-px patches at 224 px, 49 tokens: add
 # --model.architecture=clipft-tiny-p32-224), and until its fifth it drew independent pairs, a quarter of them
-# near pairs (data.near_pairs=0.25, data.near_window=2; docs/experiments.md). With the follow controller the 160-px model
-# moves the box twin to its goal in 0.90 of 1,050 trials (three training seeds), the 224-px one in 0.81.
+# two frames of one episode at most 2 samples apart (an option since removed; docs/experiments.md). With the
+# follow controller the 160-px model moves the box twin to its goal in 0.90 of 1,050 trials (three training
+# seeds), the 224-px one in 0.81.
 # 37 minutes on one core with another training on the other (1.2 s a step; 42 minutes beside evaluations).
 output: outputs/runs/tiny-rearrange
 model:

@@ -159,12 +159,8 @@ def test_bad_inputs_fail_before_training(datasets, tmp_path):
         ({"model": ModelConfig(architecture="ViT-Q-99")}, ModelError, "not an open_clip architecture"),
         ({"model": ModelConfig(pretrained=str(tmp_path / "none.pt"))}, ModelError, "neither a checkpoint file"),
         ({"data": DataConfig(datasets=list(datasets), tasks=["door-open"])}, ConfigError, "door-open"),
-        ({"data": DataConfig(datasets=list(datasets), augment_flip_tasks=["box-rearr"])}, ConfigError, "box-rearr"),
-        ({"data": DataConfig(datasets=list(datasets), task_weights={"window-shut": 2.0})}, ConfigError, "window-shut"),
-        ({"data": DataConfig(datasets=list(datasets), task_weights={"drawer-open": 0.0})}, ConfigError, "> 0"),
         ({"data": DataConfig(datasets=list(datasets), group_size=1)}, ConfigError, "0 \\(off\\) or >= 2"),
         ({"data": DataConfig(datasets=list(datasets), group_size=3)}, ConfigError, "must divide the 16 frames"),
-        ({"data": DataConfig(datasets=list(datasets), group_size=4, near_pairs=0.5)}, ConfigError, "near_pairs"),
         (
             {"data": DataConfig(datasets=list(datasets), group_size=128), "pairs_per_step": 64},
             ConfigError,

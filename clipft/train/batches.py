@@ -193,15 +193,14 @@ def augment_pairs(
     generator: torch.Generator,
     shift: int,
     brightness: float,
-    flippable: torch.Tensor | None = None,
     group: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """The same random shift, brightness and mirroring for both images of each pair (uint8 (2B, 3, S, S) in and out).
+    """The same random shift and brightness for both images of each pair (uint8 (2B, 3, S, S) in and out).
 
     Rows ``i`` and ``B + i`` are a pair; with ``group`` (the group number of every row, (N,)), all
     rows of one group are alike instead (frame groups). A shift moves the picture by (dy, dx)
     pixels, repeating the edge pixels into the uncovered border; a brightness factor scales the
-    pixel values; pairs (groups) marked in ``flippable`` (bool) are mirrored left-right with probability 0.5.
+    pixel values.
     """
     if group is None:
         count = len(images) // 2
@@ -209,11 +208,6 @@ def augment_pairs(
     else:
         count = int(group.max()) + 1
     out = images
-    if flippable is not None and bool(flippable.any()):
-        flip = flippable & (torch.rand(count, generator=generator) < 0.5)
-        rows = flip[group].nonzero().flatten()
-        out = out.clone()
-        out[rows] = out[rows].flip(-1)
     if shift > 0:
         size = images.shape[-1]
         padded = torch.nn.functional.pad(out.float(), (shift, shift, shift, shift), mode="replicate").to(torch.uint8)
@@ -227,15 +221,6 @@ def augment_pairs(
     return out
 
 
-def check_task_names(option: str, names, frames: list[TaskFrames]) -> None:
-    """A ConfigError if ``option`` names a task the datasets do not hold."""
-    unknown = sorted(set(names) - {task.name for task in frames})
-    if unknown:
-        raise ConfigError(
-            f"{option} names {', '.join(unknown)}, but the datasets hold {', '.join(task.name for task in frames)}"
-        )
-
-
 def draw_batch(
     tasks: list[TaskFrames],
     count: int,
@@ -245,16 +230,10 @@ def draw_batch(
     std,
     shift: int = 0,
     brightness: float = 0.0,
-    near_fraction: float = 0.0,
-    near_window: int = 4,
-    flip_tasks: torch.Tensor | None = None,
-    task_weights: torch.Tensor | None = None,
     group_size: int = 0,
 ) -> PairBatch:
     """Sample ``count`` pairs and gather their images and labels from the in-memory frames.
 
-    ``flip_tasks`` (bool, one per task) marks the tasks whose pairs may be mirrored left-right;
-    ``task_weights`` (one per task) makes a task's share of the pairs proportional to its weight.
     With ``group_size`` k > 0 the batch is 2 x count frames in groups of k frames of one task,
     and its pairs are all k(k-1)/2 pairs inside each group (option ``data.group_size``)."""
     if group_size:
@@ -268,10 +247,8 @@ def draw_batch(
             std,
             shift,
             brightness,
-            flip_tasks,
-            task_weights,
         )
-    task_index, first, second = sample_pairs(tasks, count, generator, margin, near_fraction, near_window, task_weights)
+    task_index, first, second = sample_pairs(tasks, count, generator, margin)
     images = torch.empty((2 * count, *tasks[0].images.shape[1:]), dtype=torch.uint8)
     y1 = torch.empty(count, dtype=torch.float64)
     y2 = torch.empty(count, dtype=torch.float64)
@@ -280,9 +257,8 @@ def draw_batch(
         if len(rows):
             images[rows], images[count + rows] = task.images[first[rows]], task.images[second[rows]]
             y1[rows], y2[rows] = task.y[first[rows]], task.y[second[rows]]
-    flippable = None if flip_tasks is None else flip_tasks[task_index]
-    if shift or brightness or flippable is not None:
-        images = augment_pairs(images, generator, shift, brightness, flippable)
+    if shift or brightness:
+        images = augment_pairs(images, generator, shift, brightness)
     pair = torch.arange(count)
     return PairBatch(normalise_images(images, mean, std), y1, y2, task_index, pair, count + pair)
 
@@ -297,11 +273,9 @@ def _draw_groups(
     std,
     shift: int,
     brightness: float,
-    flip_tasks: torch.Tensor | None,
-    task_weights: torch.Tensor | None,
 ) -> PairBatch:
     """``draw_batch`` for frame groups: every pair inside each group, those with |y2 - y1| < margin dropped."""
-    group_task, frames = sample_groups(tasks, groups, size, generator, task_weights)
+    group_task, frames = sample_groups(tasks, groups, size, generator)
     images = torch.empty((groups * size, *tasks[0].images.shape[1:]), dtype=torch.uint8)
     y = torch.empty(groups * size, dtype=torch.float64)
     for row, number in enumerate(group_task.tolist()):
@@ -316,8 +290,7 @@ def _draw_groups(
         if not bool(keep.any()):
             raise ConfigError(f"no pair of a batch's frame groups has |y2 - y1| >= data.pair_margin={margin}; lower it")
         first, second, task_index = first[keep], second[keep], task_index[keep]
-    flippable = None if flip_tasks is None else flip_tasks[group_task]
-    if shift or brightness or flippable is not None:
+    if shift or brightness:
         group = torch.arange(groups).repeat_interleave(size)
-        images = augment_pairs(images, generator, shift, brightness, flippable, group)
+        images = augment_pairs(images, generator, shift, brightness, group)
     return PairBatch(normalise_images(images, mean, std), y[first], y[second], task_index, first, second)

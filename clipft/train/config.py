@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -29,16 +28,6 @@ class DataConfig:
     frame_stride: int = 1
     """Keep every k-th stored frame of the datasets (1: all). Saves memory at large image sizes;
     every episode (variation) stays."""
-    task_weights: dict[str, float] = field(default_factory=dict)
-    """Relative weight of a task when a pair's task is drawn (short names; a task not named weighs 1),
-    e.g. {window-close: 1.5, window-open: 1.5}. Not the paper's, which loops over the tasks
-    alike; empty: every task equally often."""
-    near_pairs: float = 0.0
-    """Share of the training pairs drawn as two frames of one episode at most near_window samples
-    apart (not the paper's, which draws any two frames of a task): the one-motion differences
-    the controller scores in closed loop. 0: the paper's sampling only."""
-    near_window: int = 4
-    """Largest distance, in samples of one episode, between the two frames of a near pair."""
     group_size: int = 0
     """Train on frame groups instead of independent pairs (not the paper's sampling): a step still
     encodes 2 x pairs_per_step frames, drawn as groups of this many distinct frames of one task,
@@ -66,11 +55,6 @@ class DataConfig:
     augment_brightness: float = 0.0
     """Training augmentation (not the paper's): scale both images of a pair by the same random
     factor in [1 - b, 1 + b]; 0 turns it off."""
-    augment_flip_tasks: list[str] = field(default_factory=list)
-    """Training augmentation (not the paper's): the tasks whose pairs are mirrored left-right
-    (both images alike) with probability 0.5. Only for a scene and camera that are mirror-symmetric
-    about the image's vertical axis, where a mirrored picture is another valid scene with the same
-    distance to the goal (the box twin); elsewhere the model would learn a mirrored world too."""
 
     def validate(self) -> None:
         if not self.datasets:
@@ -83,19 +67,8 @@ class DataConfig:
             raise ConfigError(f"data.validation_pairs must be >= 1, got {self.validation_pairs}")
         if self.frame_stride < 1:
             raise ConfigError(f"data.frame_stride must be >= 1, got {self.frame_stride}")
-        bad_weights = {name: w for name, w in self.task_weights.items() if not (w > 0 and math.isfinite(w))}
-        if bad_weights:
-            raise ConfigError(f"data.task_weights must be finite and > 0, got {bad_weights}")
-        if not 0 <= self.near_pairs <= 1 or self.near_window < 1:
-            raise ConfigError(
-                f"data.near_pairs must be in [0, 1] and data.near_window >= 1, got {self.near_pairs} and {self.near_window}"
-            )
         if self.group_size == 1 or self.group_size < 0:
             raise ConfigError(f"data.group_size must be 0 (off) or >= 2 frames, got {self.group_size}")
-        if self.group_size and self.near_pairs:
-            raise ConfigError(
-                "data.group_size draws its pairs inside frame groups; it does not combine with data.near_pairs, set one of them to 0"
-            )
         if self.tie_pairs < 0 or self.move_pairs < 0 or self.tie_weight < 0:
             raise ConfigError(
                 f"data.tie_pairs, data.move_pairs and data.tie_weight must be >= 0, got "

@@ -186,67 +186,37 @@ def split_by_episode(
     return task.subset(~mask), task.subset(mask)
 
 
-def _draw_tasks(tasks: int, count: int, generator: torch.Generator, weights: torch.Tensor | None) -> torch.Tensor:
-    """``count`` task indices: uniform, or in proportion to ``weights`` (one positive weight per task)."""
-    if weights is None:
-        return torch.randint(tasks, (count,), generator=generator)
-    if weights.shape != (tasks,) or not bool((weights > 0).all()):
-        raise ValueError(f"task_weights must hold one positive weight per task ({tasks}), got {weights}")
-    return torch.multinomial(weights.double(), count, replacement=True, generator=generator)
-
-
 def sample_pairs(
     tasks: list[TaskFrames],
     count: int,
     generator: torch.Generator,
     margin: float = 0.0,
-    near_fraction: float = 0.0,
-    near_window: int = 4,
-    task_weights: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Draw ``count`` pairs: (task index, first frame index, second frame index) tensors.
 
-    Tasks are drawn uniformly (the paper loops over tasks), or in proportion to
-    ``task_weights`` (one per task) where given, then two distinct frames of that task; pairs
-    with |y2 - y1| < margin are redrawn. With ``near_fraction`` > 0, that share of the pairs
-    (on average) are instead two frames of one episode at most ``near_window`` samples apart
-    (the small, one-motion differences the controller scores); frames are in episode order, as
-    loaded.
+    Tasks are drawn uniformly (the paper loops over tasks), then two distinct frames of that
+    task; pairs with |y2 - y1| < margin are redrawn.
     """
-    task_index = _draw_tasks(len(tasks), count, generator, task_weights)
-    near = (
-        torch.rand(count, generator=generator) < near_fraction
-        if near_fraction > 0
-        else torch.zeros(count, dtype=torch.bool)
-    )
+    task_index = torch.randint(len(tasks), (count,), generator=generator)
     first = torch.empty(count, dtype=torch.int64)
     second = torch.empty(count, dtype=torch.int64)
     for number, task in enumerate(tasks):
-        for near_rows in (False, True):
-            rows = ((task_index == number) & (near == near_rows)).nonzero().flatten()
-            pending = rows
-            size = len(task)
-            for _attempt in range(100):
-                if len(pending) == 0:
-                    break
-                a = torch.randint(size, (len(pending),), generator=generator)
-                if near_rows:
-                    step = torch.randint(1, near_window + 1, (len(pending),), generator=generator)
-                    sign = torch.randint(2, (len(pending),), generator=generator) * 2 - 1
-                    b = (a + sign * step).clamp(0, size - 1)
-                    keep = (b != a) & (task.episodes[b] == task.episodes[a])
-                else:
-                    b = (a + 1 + torch.randint(size - 1, (len(pending),), generator=generator)) % size  # b != a
-                    keep = torch.ones(len(pending), dtype=torch.bool)
-                first[pending], second[pending] = a, b
-                if margin > 0:
-                    keep &= (task.y[b] - task.y[a]).abs() >= margin
-                pending = pending[~keep]
-            if len(pending):
-                kind = f" within {near_window} samples of one episode" if near_rows else ""
-                raise ConfigError(
-                    f"task {task.name}: could not draw pairs{kind} with |y2 - y1| >= data.pair_margin={margin}; lower it"
-                )
+        pending = (task_index == number).nonzero().flatten()
+        size = len(task)
+        for _attempt in range(100):
+            if len(pending) == 0:
+                break
+            a = torch.randint(size, (len(pending),), generator=generator)
+            b = (a + 1 + torch.randint(size - 1, (len(pending),), generator=generator)) % size  # b != a
+            keep = torch.ones(len(pending), dtype=torch.bool)
+            first[pending], second[pending] = a, b
+            if margin > 0:
+                keep &= (task.y[b] - task.y[a]).abs() >= margin
+            pending = pending[~keep]
+        if len(pending):
+            raise ConfigError(
+                f"task {task.name}: could not draw pairs with |y2 - y1| >= data.pair_margin={margin}; lower it"
+            )
     return task_index, first, second
 
 
@@ -255,14 +225,13 @@ def sample_groups(
     groups: int,
     size: int,
     generator: torch.Generator,
-    task_weights: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Draw ``groups`` groups of ``size`` distinct frames of one task (option ``data.group_size``).
 
     Returns (task index (G,), frame indices (G, size)). A group's task is drawn like a pair's
-    (uniformly, or by ``task_weights``); its frames uniformly from any episodes of that task.
+    (uniformly); its frames uniformly from any episodes of that task.
     """
-    task_index = _draw_tasks(len(tasks), groups, generator, task_weights)
+    task_index = torch.randint(len(tasks), (groups,), generator=generator)
     frames = torch.empty((groups, size), dtype=torch.int64)
     for row, number in enumerate(task_index.tolist()):
         task = tasks[number]

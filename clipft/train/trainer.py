@@ -25,7 +25,6 @@ from clipft.train.batches import (
     PromptTable,
     SamplerState,
     add_moves,
-    check_task_names,
     derived_seed,
     draw_batch,
     move_pools,
@@ -90,18 +89,6 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     model, model_config, image_size, tokenizer = load_model(cfg.model)
     frames = load_task_frames(
         cfg.data.datasets, image_size, cfg.data.tasks or None, cfg.data.frame_stride, image_crop_of(cfg.model)
-    )
-    check_task_names("data.augment_flip_tasks", cfg.data.augment_flip_tasks, frames)
-    flip_tasks = (
-        torch.tensor([task.name in cfg.data.augment_flip_tasks for task in frames])
-        if cfg.data.augment_flip_tasks
-        else None
-    )
-    check_task_names("data.task_weights", cfg.data.task_weights, frames)
-    task_weights = (
-        torch.tensor([cfg.data.task_weights.get(task.name, 1.0) for task in frames], dtype=torch.float64)
-        if cfg.data.task_weights
-        else None
     )
     split_generator = torch.Generator().manual_seed(derived_seed(cfg.seed, "split"))
     splits = [split_by_episode(task, cfg.data.validation_fraction, split_generator) for task in frames]
@@ -171,10 +158,6 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
                     std,
                     cfg.data.augment_shift,
                     cfg.data.augment_brightness,
-                    cfg.data.near_pairs,
-                    cfg.data.near_window,
-                    flip_tasks,
-                    task_weights,
                     cfg.data.group_size,
                 )
                 if pools is not None:
