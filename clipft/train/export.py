@@ -3,8 +3,9 @@
 ``RUN/export`` holds ``open_clip_config.json`` and ``open_clip_model.safetensors`` (what plain
 open_clip loads with ``create_model_and_transforms('local-dir:RUN/export')``, and with
 ``hf-hub:ORG/NAME`` once uploaded), plus ``clipft.json`` (tasks, prompts, accuracy), the
-resolved ``config.yaml``, the training metrics and a ``README.md`` model card rendered from
-``model_cards/TEMPLATE.md``.
+resolved ``config.yaml``, the training metrics and a ``README.md`` model card: the Jinja template
+``clipft/train/model_card.md`` rendered by huggingface_hub's ``ModelCard.from_template``, whose
+``ModelCardData`` writes the Hub metadata header.
 """
 
 from __future__ import annotations
@@ -13,21 +14,11 @@ import dataclasses
 import json
 import shutil
 from pathlib import Path
-from string import Template
 
 from clipft import __version__
 
-TEMPLATE_CANDIDATES = (
-    Path(__file__).resolve().parents[2] / "model_cards" / "TEMPLATE.md",
-    Path(__file__).resolve().parent / "model_card_template.md",
-)
-
-
-def _template() -> Template:
-    for candidate in TEMPLATE_CANDIDATES:
-        if candidate.is_file():
-            return Template(candidate.read_text())
-    raise FileNotFoundError(f"model card template not found (looked in {', '.join(map(str, TEMPLATE_CANDIDATES))})")
+MODEL_CARD_TEMPLATE = Path(__file__).resolve().parent / "model_card.md"
+CARD_TAGS = ["clip", "clipft", "robotics", "metaworld"]
 
 
 def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[str, float]) -> Path:
@@ -73,6 +64,8 @@ def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[
 def render_model_card(
     cfg, model_config: dict, tasks, accuracy: dict[str, float], parameters: int, export: Path, evaluation: str = ""
 ) -> str:
+    from huggingface_hub import ModelCard, ModelCardData
+
     from clipft.models import describe_source, image_crop_of
 
     vision = model_config.get("vision_cfg", {})
@@ -85,7 +78,9 @@ def render_model_card(
     if group := cfg.data.group_size:
         pairs = f"{cfg.pairs_per_step * (group - 1)} (every pair inside {2 * cfg.pairs_per_step // group} groups of {group} frames of one task)"
         loss += "; frame groups (`data.group_size`), not the paper's independent pairs"
-    return _template().substitute(
+    card = ModelCard.from_template(
+        ModelCardData(library_name="open_clip", license="apache-2.0", tags=CARD_TAGS),
+        template_path=str(MODEL_CARD_TEMPLATE),
         title=f"clipft {cfg.model.architecture.split(':')[-1].split('/')[-1]} fine-tuned on {len(tasks)} task(s)",
         export_path=str(export),
         architecture=cfg.model.architecture,
@@ -109,6 +104,7 @@ def render_model_card(
         evaluation=evaluation or "Closed-loop evaluation tables are added by `clipft eval` when they exist.",
         config=config_text,
     )
+    return str(card).rstrip("\n") + "\n"
 
 
 def publish(run: Path, repo_id: str, dry_run: bool = False, private: bool = False) -> list[str]:
