@@ -22,6 +22,8 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
+from accelerate.tracking import GeneralTracker
+
 from clipft.errors import ConfigError
 
 CHECKPOINTS = "checkpoints"
@@ -130,6 +132,27 @@ def append_metrics(run: Path, row: dict) -> None:
     """One row appended to ``metrics.jsonl``."""
     with (run / METRICS).open("a") as stream:
         stream.write(json.dumps(row) + "\n")
+
+
+class MetricsFile(GeneralTracker):
+    """accelerate's tracker for ``metrics.jsonl``: ``accelerator.log(values, step)`` appends the row
+    ``{"step": step, **values}`` (main process only), so the file's format and its resume rule
+    (:func:`trim_metrics`) are the ones the PPO baseline's rows follow too."""
+
+    name = "clipft_metrics"
+    requires_logging_directory = False
+    main_process_only = True
+
+    def __init__(self, run: Path):
+        super().__init__()
+        self.run = Path(run)
+
+    @property
+    def tracker(self) -> Path:
+        return self.run / METRICS
+
+    def log(self, values: dict, step: int | None = None, **kwargs) -> None:
+        append_metrics(self.run, {"step": step, **values})
 
 
 def trim_metrics(run: Path, step: int) -> None:

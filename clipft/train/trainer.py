@@ -33,7 +33,7 @@ from clipft.train.config import TrainConfig
 from clipft.train.data import load_task_frames, split_by_episode
 from clipft.train.loss import PairEncoder, pair_loss
 from clipft.train.moves import find_moves, load_moves
-from clipft.train.run_folder import append_metrics, prepare_run_folder, save_checkpoint, save_config
+from clipft.train.run_folder import MetricsFile, prepare_run_folder, save_checkpoint, save_config
 from clipft.train.validation import evaluate_moves, evaluate_text_accuracy, flat_move_metrics, validation_pairs
 
 EXPORT = "export"
@@ -117,6 +117,9 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
         mixed_precision=cfg.mixed_precision,
         gradient_accumulation_steps=cfg.gradient_accumulation,
         step_scheduler_with_optimizer=False,  # one schedule step per optimizer step, whatever the process count
+        # accelerate's trackers: RUN/metrics.jsonl always, RUN/tensorboard with tensorboard: true (main process only)
+        log_with=[MetricsFile(run), *(["tensorboard"] if cfg.tensorboard else [])],
+        project_dir=str(run),
     )
     micro_pairs = cfg.pairs_per_step // (cfg.gradient_accumulation * accelerator.num_processes)
     if micro_pairs < 1:
@@ -141,7 +144,7 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     progress = (progress_factory or tqdm)(
         total=cfg.steps, initial=sampler.step, desc="train", unit="step", disable=not accelerator.is_main_process
     )
-    tensorboard = _tensorboard_writer(cfg, run, accelerator)
+    accelerator.init_trackers("tensorboard")  # the tensorboard tracker's folder name under RUN
     accuracy: dict[str, float] = {}
     move_metrics: dict[str, dict] = {}
     window_start, window_pairs = time.perf_counter(), 0
@@ -189,25 +192,19 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
             if step % cfg.log_every == 0 or step == cfg.steps:
                 elapsed = time.perf_counter() - window_start
                 row = {
-                    "step": step,
                     "loss": float(loss.detach()),
                     "lr": scheduler.get_last_lr()[0],
                     "pairs_per_s": window_pairs / elapsed,
                     "logit_scale": float(scale.detach()),
                 }
                 progress.set_postfix(loss=f"{row['loss']:.3f}", pairs_per_s=f"{row['pairs_per_s']:.0f}")
-                _append_metrics(run, row, accelerator, tensorboard)
+                accelerator.log(row, step=step)
             if validation and (step % cfg.eval_every == 0 or step == cfg.steps):
                 accuracy = evaluate_text_accuracy(unwrapped, validation_tasks, validation, prompts, mean, std, device)
-                _append_metrics(
-                    run,
-                    {"step": step, **{f"accuracy/{name}": value for name, value in accuracy.items()}},
-                    accelerator,
-                    tensorboard,
-                )
+                accelerator.log({f"accuracy/{name}": value for name, value in accuracy.items()}, step=step)
             if held_out_moves and (step % cfg.eval_every == 0 or step == cfg.steps):
                 move_metrics = evaluate_moves(unwrapped, held_out_moves, mean, std, device)
-                _append_metrics(run, {"step": step, **flat_move_metrics(move_metrics)}, accelerator, tensorboard)
+                accelerator.log(flat_move_metrics(move_metrics), step=step)
             if step % cfg.checkpoint_every == 0 or step == cfg.steps:
                 save_checkpoint(accelerator, run, step, cfg.keep_checkpoints)
             if step % cfg.log_every == 0 or step % cfg.eval_every == 0 or step % cfg.checkpoint_every == 0:
@@ -215,8 +212,8 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
         if stop and sampler.step < cfg.steps:
             save_checkpoint(accelerator, run, sampler.step, cfg.keep_checkpoints)
     progress.close()
-    if tensorboard is not None:
-        tensorboard.close()
+    for tracker in accelerator.trackers:  # not end_training(): that also ends a distributed run's process group
+        tracker.finish()
     complete = sampler.step >= cfg.steps
     export = None
     if complete and accelerator.is_main_process:
@@ -235,24 +232,3 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
         model=unwrapped,
         move_metrics=move_metrics,
     )
-
-
-def _append_metrics(run: Path, row: dict, accelerator, tensorboard=None) -> None:
-    if not accelerator.is_main_process:
-        return
-    append_metrics(run, row)
-    if tensorboard is not None:
-        for key, value in row.items():
-            if key != "step":
-                tensorboard.add_scalar(key, value, row["step"])
-
-
-def _tensorboard_writer(cfg: TrainConfig, run: Path, accelerator):
-    """A tensorboard SummaryWriter in RUN/tensorboard when asked for (needs the tensorboard package)."""
-    if not cfg.tensorboard or not accelerator.is_main_process:
-        return None
-    try:
-        from torch.utils.tensorboard import SummaryWriter
-    except ImportError as error:
-        raise ConfigError("tensorboard: true needs the tensorboard package (pip install tensorboard)") from error
-    return SummaryWriter(str(run / "tensorboard"))
