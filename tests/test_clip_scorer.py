@@ -59,8 +59,8 @@ def test_preprocessing_matches_the_training_pipeline(scorer):
 
 
 def test_clip_columns_share_a_loaded_model_and_build_clip_scorers():
-    from clipft.eval.config import EvalConfig, ScorerConfig
-    from clipft.eval.evaluate import build_scorer, load_scorer_models
+    from clipft.eval.config import EvalConfig
+    from clipft.scorers import ScorerConfig, build_scorer, load_scorer_models
     from clipft.tasks import TASKS
 
     first = ModelConfig(architecture="clipft-tiny-p16-112")

@@ -122,13 +122,13 @@ def test_goal_oracle_for_a_base_scores_the_whole_distance_on_every_axis():
 @pytest.mark.parametrize("task", [CHAIR, BOX], ids=lambda task: task.name)
 def test_goal_oracle_closes_the_loop_with_the_tasks_gains_and_no_signal_does_not(task):
     from clipft.control.sim_world import SimWorld
-    from clipft.eval.config import EvalConfig, ScorerConfig
-    from clipft.eval.evaluate import column_controller, trial_variation
+    from clipft.eval.evaluate import trial_variation
+    from clipft.scorers import ScorerConfig, column_controller
 
-    config = column_controller(EvalConfig(tasks=task.name), ScorerConfig(name="Goal", kind="goal"), task)
+    config = column_controller(ControllerConfig(), ScorerConfig(name="Goal", kind="goal"), task)
     assert (config.c, config.approach, config.stuck_escape) == (task.controller_overrides()["c"], False, False)
     # a suite that sets a gain keeps it
-    assert column_controller(EvalConfig(controller=ControllerConfig(c=0.3)), ScorerConfig(), task).c == 0.3
+    assert column_controller(ControllerConfig(c=0.3), ScorerConfig(), task).c == 0.3
     variations = [trial_variation(0, trial, task) for trial in range(5)]
     assert [variation.index for variation in variations] == [0, 1, 2, 3, 4]
     assert trial_variation(0, 7, task).index == 2  # 5 initial positions, repeated
@@ -288,25 +288,6 @@ def test_a_longer_run_repeats_the_protocol_on_the_next_seeds_initial_positions_a
     table = (tmp_path / "long" / "table.md").read_text()
     assert "per protocol set" in table and "| seed 0 | seed 1 |" in table
     assert "MetaWorld's info" not in table  # no MetaWorld task in the suite
-
-
-def test_a_follow_column_takes_the_tasks_follow_gains_where_the_suite_left_the_defaults():
-    from clipft.eval.config import EvalConfig, ScorerConfig
-    from clipft.eval.evaluate import column_controller
-
-    paper, follow = ScorerConfig(name="paper", kind="none"), ScorerConfig(name="follow", kind="none", follow=True)
-    box = column_controller(EvalConfig(), follow, BOX)
-    assert (box.follow, box.c, box.alpha) == (True, 0.05, 0.03)
-    assert (column_controller(EvalConfig(), paper, BOX).c, column_controller(EvalConfig(), paper, BOX).alpha) == (
-        0.02,
-        1.0,
-    )
-    chair = column_controller(EvalConfig(), follow, CHAIR)  # no follow gains of its own: the paper's
-    assert (chair.follow, chair.c, chair.alpha) == (True, 0.1, 1.0)
-    suite = EvalConfig(controller=ControllerConfig(follow=True, c=0.03))  # a suite's own gain is kept
-    assert (column_controller(suite, paper, BOX).c, column_controller(suite, paper, BOX).alpha) == (0.03, 0.03)
-    off = ScorerConfig(name="off", kind="none", follow=False)  # a column can switch a suite's follow off
-    assert (column_controller(EvalConfig(controller=ControllerConfig(follow=True)), off, BOX).c) == 0.02
 
 
 def test_follow_repeats_gradient_moves_in_the_closed_loop_and_the_results_score_their_signal(tmp_path):

@@ -4,44 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
 
 from clipft.collect.config import Camera, ConfigError, parse_shard
 from clipft.control.controller import ControllerConfig
-from clipft.models import ModelConfig
+from clipft.scorers import ScorerConfig
 from clipft.tasks import resolve_tasks
-
-
-@dataclass
-class ScorerConfig:
-    """One column of the tables: the Goal oracle, an open_clip model, or a trained PPO policy."""
-
-    name: str = "Goal"
-    """Column title, e.g. Goal, ViT-B/32, tiny (finetune)."""
-    kind: Literal["goal", "clip", "none", "ppo"] = "goal"
-    """goal: the paper's Goal oracle (knows the target); clip: an open_clip model scoring images;
-    none: no signal at all (the approach term, stuck escape and random moves alone: an ablation);
-    ppo: the paper's PPO baseline, a policy from clipft baseline ppo acting instead of the controller."""
-    model: ModelConfig = field(default_factory=ModelConfig)
-    """For kind clip: the model (e.g. pretrained: local-dir:outputs/runs/tiny-multitask/export)."""
-    policy: str = ""
-    """For kind ppo: the saved policy (e.g. outputs/runs/ppo-multitask/policy.zip)."""
-    signal_radius: float | None = None
-    """This column's controller.signal_radius (m), overriding the suite's (None: the suite's)."""
-    follow: bool | None = None
-    """This column's controller.follow (clipft's, not the paper's: repeat a gradient move while its own signal
-    says it helped), overriding the suite's, with the task's follow gains where it has them (None: the suite's)."""
-    deterministic: bool = True
-    """For kind ppo: act with the policy's mean (sb3's evaluation default); false samples its Gaussian,
-    as in training, from each trial's own generator."""
-
-    def models(self) -> list[ModelConfig]:
-        """The column's CLIP model, as a list (empty unless kind is clip)."""
-        return [self.model] if self.kind == "clip" else []
-
-    def validate_models(self) -> None:
-        for model in self.models():
-            model.validate()
 
 
 @dataclass

@@ -22,9 +22,16 @@ from pathlib import Path
 import numpy as np
 
 from clipft.collect.config import ConfigError
-from clipft.control.closed_loop import PROBE_DISTANCE_LABELS, GoalScorer, NullScorer, run_trials
-from clipft.eval.config import EvalConfig, ScorerConfig
+from clipft.control.closed_loop import PROBE_DISTANCE_LABELS, run_trials
+from clipft.eval.config import EvalConfig
 from clipft.interrupt import StopRequest
+from clipft.scorers import (
+    build_scorer,
+    check_column_policies,
+    column_controller,
+    load_column_policy,
+    load_scorer_models,
+)
 from clipft.sim.metaworld_scene import Variation
 from clipft.tasks import TaskSpec, resolve_tasks
 
@@ -56,34 +63,6 @@ def trial_variation(seed: int, trial: int, task: TaskSpec | None = None) -> Vari
     if task is not None and task.eval_positions:
         return Variation.for_episode(seed, trial % task.eval_positions)
     return Variation.for_episode(seed, trial)
-
-
-def load_scorer_models(scorers: list[ScorerConfig], names: set[str] | None = None) -> dict[str, list]:
-    """The loaded models (``load_model``) of each CLIP column (of ``names``, if given), by column name:
-    a list holding the column's one model. A model that several columns use is loaded once."""
-    from clipft.models import load_model
-
-    cache: dict[str, tuple] = {}
-    loaded = {}
-    for scorer in scorers:
-        if scorer.models() and (names is None or scorer.name in names):
-            for model in scorer.models():
-                if repr(model) not in cache:
-                    cache[repr(model)] = load_model(model)
-            loaded[scorer.name] = [cache[repr(model)] for model in scorer.models()]
-    return loaded
-
-
-def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
-    """The scorer of one column for one task; ``loaded`` is ``load_scorer_models``' answer."""
-    if config.kind in ("goal", "none"):
-        scorer = GoalScorer(scalar=task.goal_signal == "scalar") if config.kind == "goal" else NullScorer()
-        scorer.name = config.name
-        return scorer
-    from clipft.control.clip_scorer import ClipScorer
-
-    (models,) = loaded[config.name]
-    return ClipScorer(config.model, task.t1, task.t2, name=config.name, loaded=models)
 
 
 def _done_trials(path: Path) -> dict[tuple[str, str], set[int]]:
@@ -172,28 +151,6 @@ def save_gif(path: Path, frames: list[np.ndarray], frame_ms: int = 100) -> None:
     partial.replace(path)
 
 
-def column_controller(cfg: EvalConfig, scorer: ScorerConfig, task: TaskSpec | None = None):
-    """The suite's controller with the column's ``follow``, then the task's own gains where the suite left
-    a field at its default (e.g. c = 0.02 for box-rearrangement; with follow, the task's follow gains),
-    then the column's ``signal_radius``."""
-    from clipft.control.controller import ControllerConfig
-
-    controller = cfg.controller
-    if scorer.follow is not None:
-        controller = dataclasses.replace(controller, follow=scorer.follow)
-    if task is not None and task.controller_defaults:
-        defaults = ControllerConfig()
-        kept = {
-            name: value
-            for name, value in task.controller_overrides(follow=controller.follow).items()
-            if getattr(controller, name) == getattr(defaults, name)
-        }
-        controller = dataclasses.replace(controller, **kept)
-    if scorer.signal_radius is None:
-        return controller
-    return dataclasses.replace(controller, signal_radius=scorer.signal_radius)
-
-
 def record_in_model_cards(cfg: EvalConfig, output: Path) -> list[Path]:
     """Add this evaluation's tables to the model card of every clipft export it scored."""
     from clipft.train.export import attach_evaluation
@@ -226,10 +183,10 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
         key = (batch.task, batch.scorer)
         steps = cfg.steps or task.episode_steps
         if scorer_configs[batch.scorer].kind == "ppo":  # a learned policy acts instead of the controller
-            from clipft.baseline.ppo import load_policy, run_policy_trials
+            from clipft.baseline.ppo import run_policy_trials
 
             if batch.scorer not in scorers:
-                scorers[batch.scorer] = load_policy(scorer_configs[batch.scorer].policy)
+                scorers[batch.scorer] = load_column_policy(scorer_configs[batch.scorer])
             variations = [trial_variation(cfg.seed, trial, task) for trial in batch.trials]
             rngs = None
             if not scorer_configs[batch.scorer].deterministic:
@@ -256,7 +213,7 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
                     [trial_variation(cfg.seed, trial, task) for trial in batch.trials],
                     steps,
                     task.success_distance,
-                    column_controller(cfg, scorer_configs[batch.scorer], task),
+                    column_controller(cfg.controller, scorer_configs[batch.scorer], task),
                     trial_rngs(cfg.seed, task, batch.scorer, batch.trials),
                     stop,
                     frames_of=gif_row,
@@ -376,12 +333,7 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
         torch.set_num_threads(cfg.threads)
     # load every model once, up front: a bad checkpoint fails before any trial
     loaded = load_scorer_models(cfg.scorers)
-    if any(scorer.kind == "ppo" for scorer in cfg.scorers):
-        from clipft.baseline.ppo import check_policy
-
-        for scorer in cfg.scorers:
-            if scorer.kind == "ppo":
-                check_policy(scorer.policy, [task.name for task in tasks], cfg.substeps)
+    check_column_policies(cfg.scorers, [task.name for task in tasks], cfg.substeps)
     check_text_accuracy_datasets(cfg.text_accuracy_datasets)
     if cfg.move_datasets:
         from clipft.eval.move_signal import move_dataset_tasks

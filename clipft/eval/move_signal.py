@@ -10,13 +10,12 @@ from __future__ import annotations
 import numpy as np
 
 from clipft.collect.config import ConfigError
+from clipft.scorers import build_scorer
 from clipft.train.moves import DISTANCE_LABELS, SIZE_LABELS, find_moves, load_moves, move_margins, move_signal_metrics
 
 
 def move_signal_table(cfg, tasks, loaded: dict) -> dict:
     """{task: {column: metrics}} for the CLIP and no-signal columns, on ``cfg.move_datasets``."""
-    from clipft.eval.evaluate import build_scorer
-
     table: dict = {}
     recorded = move_dataset_tasks(cfg.move_datasets)
     frames_cache: dict = {}  # (task, input size, crop) -> (frames, moves)

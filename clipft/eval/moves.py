@@ -21,7 +21,7 @@ import numpy as np
 
 from clipft.collect.config import Camera, ConfigError, check_writable
 from clipft.control.controller import ControllerConfig
-from clipft.eval.config import ScorerConfig
+from clipft.scorers import ScorerConfig
 from clipft.tasks import TaskSpec, resolve_tasks
 
 MOVES_SOURCE = "controller"
@@ -108,8 +108,8 @@ def collect_moves(cfg: MovesConfig, progress_factory=None) -> list[tuple[str, Pa
     from tqdm import tqdm
 
     from clipft.collect.collector import quiet_libraries
-    from clipft.eval.evaluate import load_scorer_models
     from clipft.interrupt import StopRequest
+    from clipft.scorers import load_scorer_models
 
     quiet_libraries()
 
@@ -218,7 +218,8 @@ def _record_batch(task: TaskSpec, cfg: MovesConfig, column: int, trials: list[in
     from clipft.collect.dataset import sample_frame
     from clipft.control.closed_loop import run_trials
     from clipft.control.sim_world import SimWorld
-    from clipft.eval.evaluate import build_scorer, column_controller, trial_rngs, trial_variation
+    from clipft.eval.evaluate import trial_rngs, trial_variation
+    from clipft.scorers import build_scorer, column_controller
 
     scorer_config = cfg.scorers[column]
     steps = cfg.steps or task.episode_steps
@@ -261,7 +262,7 @@ def _record_batch(task: TaskSpec, cfg: MovesConfig, column: int, trials: list[in
             [trial_variation(cfg.seed, trial, task) for trial in trials],
             steps,
             task.success_distance,
-            column_controller(cfg, scorer_config, task),
+            column_controller(cfg.controller, scorer_config, task),
             trial_rngs(cfg.seed, task, scorer_config.name, trials),
             stop,
             on_step=record,

@@ -18,8 +18,8 @@ from lerobot.robots import RobotConfig
 import clipft.robots  # noqa: F401  (registers clipft's robot types)
 from clipft.collect.config import ConfigError
 from clipft.control.controller import ControllerConfig
-from clipft.eval.config import ScorerConfig
 from clipft.robots.config_robots import ClipftSimArmConfig
+from clipft.scorers import ScorerConfig, build_scorer, column_controller, load_scorer_models
 from clipft.sim.rearrange import CONTROL_STEP_S
 from clipft.tasks import resolve_tasks
 
@@ -117,7 +117,6 @@ def run_robot(cfg: RunConfig) -> dict:
     from lerobot.utils.import_utils import register_third_party_plugins
 
     from clipft.control.closed_loop import run_trials
-    from clipft.eval.evaluate import build_scorer, column_controller, load_scorer_models
     from clipft.robots.safety import SafeSession
     from clipft.robots.world import PositionSource, RobotWorld
 
@@ -125,7 +124,7 @@ def run_robot(cfg: RunConfig) -> dict:
     register_third_party_plugins()
     task = resolve_tasks(cfg.task)[0]
     steps = cfg.steps or task.episode_steps
-    controller = column_controller(_eval_like(cfg), cfg.scorer, task)
+    controller = column_controller(cfg.controller, cfg.scorer, task)
     scorer = build_scorer(cfg.scorer, task, load_scorer_models([cfg.scorer]))
     markers = marker_source(cfg)
     position = (
@@ -166,13 +165,6 @@ def run_robot(cfg: RunConfig) -> dict:
     partial.replace(output / "trial.json")
     _plot(output / "distance.png", distance, task)
     return record
-
-
-def _eval_like(cfg: RunConfig):
-    """An EvalConfig carrying the run's controller, so the task's gains are merged as in clipft eval."""
-    from clipft.eval.config import EvalConfig
-
-    return EvalConfig(tasks=cfg.task, controller=cfg.controller, scorers=[cfg.scorer])
 
 
 def _plot(path: Path, distance: np.ndarray, task) -> None:

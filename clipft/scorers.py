@@ -1,0 +1,119 @@
+"""The scorer of the controller loop: a column of ``clipft eval`` and the scorer of ``clipft run``.
+
+One place builds what drives a trial from a ``ScorerConfig``: the Goal oracle, no signal, an
+open_clip model (``ClipScorer``) or a PPO policy from ``clipft baseline ppo``, and the controller
+settings of the column (the task's own gains merged in). It sits beside eval and baseline in the
+layering: it imports control and, for ``kind: ppo``, the baseline's policy loader; eval and
+robots import it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Literal
+
+from clipft.control.closed_loop import GoalScorer, NullScorer
+from clipft.control.controller import ControllerConfig
+from clipft.models import ModelConfig
+from clipft.tasks import TaskSpec
+
+
+@dataclass
+class ScorerConfig:
+    """One column of the tables: the Goal oracle, an open_clip model, or a trained PPO policy."""
+
+    name: str = "Goal"
+    """Column title, e.g. Goal, ViT-B/32, tiny (finetune)."""
+    kind: Literal["goal", "clip", "none", "ppo"] = "goal"
+    """goal: the paper's Goal oracle (knows the target); clip: an open_clip model scoring images;
+    none: no signal at all (the approach term, stuck escape and random moves alone: an ablation);
+    ppo: the paper's PPO baseline, a policy from clipft baseline ppo acting instead of the controller."""
+    model: ModelConfig = field(default_factory=ModelConfig)
+    """For kind clip: the model (e.g. pretrained: local-dir:outputs/runs/tiny-multitask/export)."""
+    policy: str = ""
+    """For kind ppo: the saved policy (e.g. outputs/runs/ppo-multitask/policy.zip)."""
+    signal_radius: float | None = None
+    """This column's controller.signal_radius (m), overriding the suite's (None: the suite's)."""
+    follow: bool | None = None
+    """This column's controller.follow (clipft's, not the paper's: repeat a gradient move while its own signal
+    says it helped), overriding the suite's, with the task's follow gains where it has them (None: the suite's)."""
+    deterministic: bool = True
+    """For kind ppo: act with the policy's mean (sb3's evaluation default); false samples its Gaussian,
+    as in training, from each trial's own generator."""
+
+    def models(self) -> list[ModelConfig]:
+        """The column's CLIP model, as a list (empty unless kind is clip)."""
+        return [self.model] if self.kind == "clip" else []
+
+    def validate_models(self) -> None:
+        for model in self.models():
+            model.validate()
+
+
+def load_scorer_models(scorers: list[ScorerConfig], names: set[str] | None = None) -> dict[str, list]:
+    """The loaded models (``load_model``) of each CLIP column (of ``names``, if given), by column name:
+    a list holding the column's one model. A model that several columns use is loaded once."""
+    from clipft.models import load_model
+
+    cache: dict[str, tuple] = {}
+    loaded = {}
+    for scorer in scorers:
+        if scorer.models() and (names is None or scorer.name in names):
+            for model in scorer.models():
+                if repr(model) not in cache:
+                    cache[repr(model)] = load_model(model)
+            loaded[scorer.name] = [cache[repr(model)] for model in scorer.models()]
+    return loaded
+
+
+def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
+    """The scorer of one column for one task; ``loaded`` is ``load_scorer_models``' answer. A ppo
+    column has no scorer: its policy (``load_column_policy``) acts instead of the controller."""
+    if config.kind == "ppo":
+        raise ValueError(f"scorer {config.name!r}: a ppo column acts with its policy (load_column_policy)")
+    if config.kind in ("goal", "none"):
+        scorer = GoalScorer(scalar=task.goal_signal == "scalar") if config.kind == "goal" else NullScorer()
+        scorer.name = config.name
+        return scorer
+    from clipft.control.clip_scorer import ClipScorer
+
+    (models,) = loaded[config.name]
+    return ClipScorer(config.model, task.t1, task.t2, name=config.name, loaded=models)
+
+
+def load_column_policy(config: ScorerConfig):
+    """The PPO policy of a ``kind: ppo`` column (``clipft baseline ppo``'s policy.zip)."""
+    from clipft.baseline.ppo import load_policy
+
+    return load_policy(config.policy)
+
+
+def check_column_policies(scorers: list[ScorerConfig], task_names: list[str], substeps: int) -> None:
+    """Every ppo column's policy loads and was trained on these tasks at this control step (checked
+    before any trial)."""
+    if any(scorer.kind == "ppo" for scorer in scorers):
+        from clipft.baseline.ppo import check_policy
+
+        for scorer in scorers:
+            if scorer.kind == "ppo":
+                check_policy(scorer.policy, task_names, substeps)
+
+
+def column_controller(controller: ControllerConfig, scorer: ScorerConfig, task: TaskSpec | None = None):
+    """``controller`` (a suite's or a run's) with the column's ``follow``, then the task's own gains where
+    it left a field at its default (e.g. c = 0.02 for box-rearrangement; with follow, the task's follow
+    gains), then the column's ``signal_radius``."""
+    if scorer.follow is not None:
+        controller = dataclasses.replace(controller, follow=scorer.follow)
+    if task is not None and task.controller_defaults:
+        defaults = ControllerConfig()
+        kept = {
+            name: value
+            for name, value in task.controller_overrides(follow=controller.follow).items()
+            if getattr(controller, name) == getattr(defaults, name)
+        }
+        controller = dataclasses.replace(controller, **kept)
+    if scorer.signal_radius is None:
+        return controller
+    return dataclasses.replace(controller, signal_radius=scorer.signal_radius)

@@ -1,0 +1,50 @@
+"""clipft.scorers: the scorer and controller of an eval column or a `clipft run`, built in one place."""
+
+import pytest
+
+from clipft.control.closed_loop import GoalScorer, NullScorer
+from clipft.control.controller import ControllerConfig
+from clipft.scorers import ScorerConfig, build_scorer, check_column_policies, column_controller, load_scorer_models
+from clipft.tasks import PAPER_TASKS, REARRANGE_TASKS
+
+CHAIR = REARRANGE_TASKS["chair-rearrangement"]
+BOX = REARRANGE_TASKS["box-rearrangement"]
+
+
+def test_a_follow_column_takes_the_tasks_follow_gains_where_the_suite_left_the_defaults():
+    paper, follow = ScorerConfig(name="paper", kind="none"), ScorerConfig(name="follow", kind="none", follow=True)
+    box = column_controller(ControllerConfig(), follow, BOX)
+    assert (box.follow, box.c, box.alpha) == (True, 0.05, 0.03)
+    assert (
+        column_controller(ControllerConfig(), paper, BOX).c,
+        column_controller(ControllerConfig(), paper, BOX).alpha,
+    ) == (
+        0.02,
+        1.0,
+    )
+    chair = column_controller(ControllerConfig(), follow, CHAIR)  # no follow gains of its own: the paper's
+    assert (chair.follow, chair.c, chair.alpha) == (True, 0.1, 1.0)
+    suite = ControllerConfig(follow=True, c=0.03)  # a suite's own gain is kept
+    assert (column_controller(suite, paper, BOX).c, column_controller(suite, paper, BOX).alpha) == (0.03, 0.03)
+    off = ScorerConfig(name="off", kind="none", follow=False)  # a column can switch a suite's follow off
+    assert (column_controller(ControllerConfig(follow=True), off, BOX).c) == 0.02
+
+
+def test_goal_and_none_columns_build_their_scorers_and_a_ppo_column_has_none():
+    goal = build_scorer(ScorerConfig(name="Oracle", kind="goal"), CHAIR, {})
+    assert isinstance(goal, GoalScorer) and goal.name == "Oracle"
+    none = build_scorer(ScorerConfig(name="No signal", kind="none"), BOX, {})
+    assert isinstance(none, NullScorer) and none.name == "No signal"
+    with pytest.raises(ValueError, match="acts with its policy"):
+        build_scorer(ScorerConfig(name="PPO", kind="ppo", policy="policy.zip"), BOX, {})
+    assert load_scorer_models([ScorerConfig(), ScorerConfig(name="PPO", kind="ppo")]) == {}
+    check_column_policies([ScorerConfig(), ScorerConfig(kind="none")], ["drawer-open"], 8)  # no policy to check
+
+
+def test_a_columns_signal_radius_overrides_and_a_task_without_gains_keeps_the_controller():
+    drawer = PAPER_TASKS["drawer-open"]
+    suite = ControllerConfig(c=0.3)
+    assert column_controller(suite, ScorerConfig(), drawer) == suite
+    assert column_controller(suite, ScorerConfig(), None) == suite
+    narrowed = column_controller(suite, ScorerConfig(signal_radius=0.07), BOX)
+    assert (narrowed.signal_radius, narrowed.c) == (0.07, 0.3)  # the suite's gain beside the column's radius
