@@ -5,7 +5,6 @@ from __future__ import annotations
 import multiprocessing
 import signal
 import threading
-import time
 
 
 class StopRequest:
@@ -42,24 +41,3 @@ class StopRequest:
         for signum, handler in self._previous.items():
             signal.signal(signum, handler)
         self._previous.clear()
-
-
-def _drain(queue, progress) -> None:
-    while True:
-        try:
-            progress.update(queue.get_nowait())
-        except Exception:  # queue.Empty
-            return
-
-
-def supervise(processes, queue, progress) -> None:
-    """Wait for worker processes, feeding the counts they put on ``queue`` to ``progress``;
-    the processes are joined and the queue drained however the wait ends."""
-    try:
-        while any(process.is_alive() for process in processes):
-            _drain(queue, progress)
-            time.sleep(0.1)
-    finally:
-        for process in processes:
-            process.join()
-        _drain(queue, progress)

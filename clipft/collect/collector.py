@@ -15,10 +15,8 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import multiprocessing
 import queue
 import shutil
-import signal
 import threading
 import zlib
 from collections.abc import Callable, Iterator
@@ -42,8 +40,9 @@ from clipft.collect.dataset import (
     write_card,
 )
 from clipft.collect.integrity import DatasetDamaged, inspect_dataset, repair_dataset, seal_episode
-from clipft.interrupt import StopRequest, supervise
+from clipft.interrupt import StopRequest
 from clipft.tasks import TaskSpec
+from clipft.workers import run_workers, stop_event
 
 SHARDS_FOLDER = ".shards"
 """Per-worker partial datasets live in OUTPUT/.shards/<task>/ until they are merged."""
@@ -312,18 +311,14 @@ class ShardJob:
     used: tuple[int, ...]
 
 
-def _worker_main(jobs: list[ShardJob], cfg: CollectConfig, worker: int, event, queue) -> None:
-    """Entry point of one collection process (spawned once per run): fills its shard of every task."""
-    logging.basicConfig(level=logging.WARNING)
+def _worker(jobs: list[ShardJob], worker: int, stop: StopRequest, report, cfg: CollectConfig) -> None:
+    """One collection process (``clipft.workers``, spawned once per run): fills its shard of every task."""
     quiet_libraries()
-    signal.signal(signal.SIGINT, lambda *_: event.set())  # the parent decides when to stop
-    signal.signal(signal.SIGTERM, lambda *_: event.set())
-    stop = StopRequest(event, watch_parent=True)
     for job in jobs:
         if stop:
             break
         episodes = episode_schedule(set(job.used), cfg.shard_index_and_count(), worker, cfg.workers)
-        fill_dataset(Path(job.root), job.task, cfg, job.target, episodes, stop, queue.put)
+        fill_dataset(Path(job.root), job.task, cfg, job.target, episodes, stop, report)
 
 
 def _shard_folder(cfg: CollectConfig, task: TaskSpec) -> Path:
@@ -352,18 +347,8 @@ def _collect_parallel(
                 jobs[worker].append(ShardJob(task, str(shard_root), share, tuple(sorted(used))))
     if not any(jobs):
         return
-    context = multiprocessing.get_context("spawn")  # EGL contexts and MuJoCo do not survive fork
-    queue = context.Queue()
-    processes = []
-    for worker, worker_jobs in enumerate(jobs):
-        if not worker_jobs:
-            continue
-        process = context.Process(target=_worker_main, args=(worker_jobs, cfg, worker, stop.event, queue))
-        process.start()
-        processes.append(process)
-    try:
-        supervise(processes, queue, progress)
-    finally:
+
+    def merge_shards() -> None:
         for task in tasks:
             root = cfg.task_root(task)
             _merge_leftover_shards(task, root, _shard_folder(cfg, task), targets[task.name])
@@ -371,11 +356,17 @@ def _collect_parallel(
                 meta = DatasetMeta.read(root)
                 meta.config = dataclasses.asdict(cfg)
                 meta.write(root)
-    failed = [process.exitcode for process in processes if process.exitcode != 0]
-    if failed:
-        raise RuntimeError(
-            f"{len(failed)} collection worker(s) failed (exit codes {failed}); their completed rollouts were kept in {cfg.output}"
-        )
+
+    run_workers(
+        _worker,
+        jobs,
+        stop,
+        progress,
+        args=(cfg,),
+        finish=merge_shards,
+        name="collection",
+        kept=f"their completed rollouts were kept in {cfg.output}",
+    )
 
 
 def _merge_leftover_shards(task: TaskSpec, root: Path, shard_folder: Path, target: int) -> None:
@@ -433,7 +424,7 @@ def collect(cfg: CollectConfig, progress_factory=None) -> list[TaskResult]:
     already = {task.name: stored_rollouts(cfg.task_root(task))[0] for task in tasks}
     total = sum(targets.values())
     factory = progress_factory or (lambda **kwargs: tqdm(**kwargs))
-    with StopRequest(multiprocessing.get_context("spawn").Event() if cfg.workers > 1 else None) as stop:
+    with StopRequest(stop_event() if cfg.workers > 1 else None) as stop:
         progress = factory(
             total=total,
             initial=min(total, sum(min(already[n], targets[n]) for n in targets)),

@@ -34,6 +34,7 @@ from clipft.scorers import (
 )
 from clipft.sim.metaworld_scene import Variation
 from clipft.tasks import TaskSpec, resolve_tasks
+from clipft.workers import run_workers, stop_event
 
 EPISODES = "episodes.jsonl"
 WORKERS = ".workers"
@@ -234,50 +235,28 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
         on_done(len(batch.trials))
 
 
-def _worker_main(cfg: EvalConfig, batches: list[TrialBatch], worker: int, event, queue) -> None:
-    """Entry point of one evaluation process: runs its batches into OUTPUT/.workers/worker-<w>.jsonl."""
-    import logging
-    import signal
-
-    logging.basicConfig(level=logging.WARNING)
-    signal.signal(signal.SIGINT, lambda *_: event.set())  # the parent decides when to stop
-    signal.signal(signal.SIGTERM, lambda *_: event.set())
+def _worker(batches: list[TrialBatch], worker: int, stop: StopRequest, report, cfg: EvalConfig) -> None:
+    """One evaluation process (``clipft.workers``): runs its batches into OUTPUT/.workers/worker-<w>.jsonl."""
     import torch
 
     torch.set_num_threads(1)  # the processes share the cores
     loaded = load_scorer_models(cfg.scorers, {batch.scorer for batch in batches})
-    folder = Path(cfg.output) / WORKERS
-    run_batches(
-        cfg, batches, loaded, folder / f"worker-{worker}.jsonl", StopRequest(event, watch_parent=True), queue.put
-    )
+    run_batches(cfg, batches, loaded, Path(cfg.output) / WORKERS / f"worker-{worker}.jsonl", stop, report)
 
 
 def _run_parallel(cfg: EvalConfig, batches: list[TrialBatch], episodes_path: Path, stop: StopRequest, progress) -> None:
     """Deal the batches out to ``cfg.workers`` processes; fold their records into ``episodes_path``."""
-    import multiprocessing
-
-    from clipft.interrupt import supervise
-
-    folder = Path(cfg.output) / WORKERS
-    folder.mkdir(exist_ok=True)
-    context = multiprocessing.get_context("spawn")  # EGL contexts and MuJoCo do not survive fork
-    queue = context.Queue()
-    processes = []
-    for worker in range(cfg.workers):
-        share = batches[worker :: cfg.workers]
-        if share:
-            process = context.Process(target=_worker_main, args=(cfg, share, worker, stop.event, queue))
-            process.start()
-            processes.append(process)
-    try:
-        supervise(processes, queue, progress)
-    finally:
-        absorb_worker_records(Path(cfg.output), episodes_path)
-    failed = [process.exitcode for process in processes if process.exitcode != 0]
-    if failed:
-        raise RuntimeError(
-            f"{len(failed)} evaluation worker(s) failed (exit codes {failed}); their finished trials were kept in {cfg.output}"
-        )
+    (Path(cfg.output) / WORKERS).mkdir(exist_ok=True)
+    run_workers(
+        _worker,
+        [batches[worker :: cfg.workers] for worker in range(cfg.workers)],
+        stop,
+        progress,
+        args=(cfg,),
+        finish=lambda: absorb_worker_records(Path(cfg.output), episodes_path),
+        name="evaluation",
+        kept=f"their finished trials were kept in {cfg.output}",
+    )
 
 
 def append_records(path: Path, lines: str) -> None:
@@ -353,12 +332,7 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
         total=total, initial=total - sum(len(b.trials) for b in batches), unit="trial", desc="eval"
     )
     parallel = cfg.workers > 1 and len(batches) > 1
-    event = None
-    if parallel:
-        import multiprocessing
-
-        event = multiprocessing.get_context("spawn").Event()
-    with StopRequest(event) as stop:
+    with StopRequest(stop_event() if parallel else None) as stop:
         if parallel:
             _run_parallel(cfg, batches, episodes_path, stop, progress)
         else:

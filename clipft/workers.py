@@ -1,0 +1,99 @@
+"""Worker processes of a long run (``clipft collect --workers``, ``clipft eval --workers``).
+
+Workers are spawned, not forked (EGL contexts and MuJoCo do not survive a fork). The parent keeps
+the decision to stop: a worker turns SIGINT/SIGTERM into the shared stop event, and also stops at
+its next safe point when its parent died, instead of running on beside the run that resumes it.
+Each worker reports progress (counts) on one queue that the parent feeds to its progress bar.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import signal
+import time
+from collections.abc import Callable
+
+from clipft.interrupt import StopRequest
+
+
+def spawn_context():
+    """The multiprocessing context of clipft's workers."""
+    return multiprocessing.get_context("spawn")
+
+
+def stop_event():
+    """An Event shared with spawned workers, for the parent's ``StopRequest``."""
+    return spawn_context().Event()
+
+
+def _worker_entry(target: Callable, share, worker: int, event, queue, args: tuple) -> None:
+    logging.basicConfig(level=logging.WARNING)
+    signal.signal(signal.SIGINT, lambda *_: event.set())  # the parent decides when to stop
+    signal.signal(signal.SIGTERM, lambda *_: event.set())
+    target(share, worker, StopRequest(event, watch_parent=True), queue.put, *args)
+
+
+def run_workers(
+    target: Callable,
+    shares: list,
+    stop: StopRequest,
+    progress,
+    *,
+    args: tuple = (),
+    finish: Callable[[], None] | None = None,
+    name: str,
+    kept: str,
+) -> None:
+    """Run ``target(share, worker, stop, report, *args)`` in one spawned process per non-empty share
+    (worker = the share's index), feeding the counts each passes to ``report`` to ``progress``.
+
+    ``stop`` is the parent's StopRequest on a ``stop_event()``. The processes are joined however
+    the wait ends, then ``finish()`` runs (e.g. folding the workers' results into the run's); a
+    worker that failed raises a RuntimeError naming ``name`` workers and what was ``kept``.
+    """
+    context = spawn_context()
+    queue = context.Queue()
+    processes = []
+    for worker, share in enumerate(shares):
+        if share:
+            process = context.Process(target=_worker_entry, args=(target, share, worker, stop.event, queue, args))
+            process.start()
+            processes.append(process)
+    try:
+        supervise(processes, queue, progress)
+    finally:
+        if finish is not None:
+            finish()
+    failed = [process.exitcode for process in processes if process.exitcode != 0]
+    if failed:
+        raise RuntimeError(f"{len(failed)} {name} worker(s) failed (exit codes {failed}); {kept}")
+
+
+def _drain(queue, progress) -> None:
+    while True:
+        try:
+            progress.update(queue.get_nowait())
+        except Exception:  # queue.Empty
+            return
+
+
+def supervise(processes, queue, progress) -> None:
+    """Wait for worker processes, feeding the counts they put on ``queue`` to ``progress``;
+    the processes are joined and the queue drained however the wait ends."""
+    try:
+        while any(process.is_alive() for process in processes):
+            _drain(queue, progress)
+            time.sleep(0.1)
+    finally:
+        for process in processes:
+            process.join()
+        _drain(queue, progress)
+
+
+def call_in_process(function: Callable, *args, cpus: set[int] | None = None):
+    """``function(*args)`` in one spawned child process (pinned to ``cpus`` if given); its result."""
+    initializer, initargs = (os.sched_setaffinity, (0, cpus)) if cpus is not None else (None, ())
+    with spawn_context().Pool(1, initializer=initializer, initargs=initargs) as pool:
+        return pool.apply(function, args)

@@ -1,0 +1,73 @@
+"""clipft.workers: spawned workers report progress, see the parent's stop, and failures are named."""
+
+import os
+
+import pytest
+
+from clipft.interrupt import StopRequest
+from clipft.workers import call_in_process, run_workers, stop_event
+
+
+class Counts:
+    def __init__(self):
+        self.total = 0
+
+    def update(self, count):
+        self.total += count
+
+
+def _report_share(share, worker, stop, report, scale):
+    for item in share:
+        report(item * scale + (1000 if stop else 0))
+
+
+def _fail_in_worker_one(share, worker, stop, report):
+    if worker == 1:
+        raise SystemExit(3)
+    report(len(share))
+
+
+def _affinity():
+    return sorted(os.sched_getaffinity(0))
+
+
+def test_workers_report_their_counts_and_finish_runs_once():
+    counts, finished = Counts(), []
+    with StopRequest(stop_event()) as stop:
+        run_workers(
+            _report_share,
+            [[1, 2], [], [3]],
+            stop,
+            counts,
+            args=(10,),
+            finish=lambda: finished.append(1),
+            name="t",
+            kept="",
+        )
+    assert counts.total == 60 and finished == [1]  # the empty share started no process
+
+
+def test_a_worker_sees_the_parents_stop_and_a_failed_worker_is_named_after_finish():
+    counts = Counts()
+    with StopRequest(stop_event()) as stop:
+        stop.event.set()
+        run_workers(_report_share, [[1]], stop, counts, args=(1,), name="t", kept="")
+    assert counts.total == 1001
+    finished = []
+    with StopRequest(stop_event()) as stop, pytest.raises(RuntimeError) as failure:
+        run_workers(
+            _fail_in_worker_one,
+            [[1, 2], [3]],
+            stop,
+            Counts(),
+            finish=lambda: finished.append(1),
+            name="collection",
+            kept="their rollouts were kept in X",
+        )
+    assert str(failure.value) == "1 collection worker(s) failed (exit codes [3]); their rollouts were kept in X"
+    assert finished == [1]
+
+
+def test_call_in_process_returns_the_childs_answer_pinned_to_the_cpus():
+    assert call_in_process(_affinity, cpus={0}) == [0]
+    assert call_in_process(sorted, [3, 1, 2]) == [1, 2, 3]
