@@ -181,7 +181,8 @@ def eval_suite(output, policy, **changes):
 @pytest.mark.metaworld
 def test_eval_has_a_ppo_column_on_the_same_trials(tmp_path, trained_policy):
     from clipft.baseline.ppo import run_policy_trials
-    from clipft.eval.evaluate import evaluate, trial_variation
+    from clipft.eval.evaluate import evaluate
+    from clipft.eval.protocol import trial_variation
     from clipft.tasks import resolve_tasks
 
     results = evaluate(eval_suite(tmp_path / "run", trained_policy), progress_factory=Progress())
@@ -206,7 +207,7 @@ def test_eval_has_a_ppo_column_on_the_same_trials(tmp_path, trained_policy):
 @pytest.mark.metaworld
 def test_stochastic_ppo_actions_are_sampled_per_trial_and_repeat(trained_policy):
     from clipft.baseline.ppo import load_policy, policy_actions
-    from clipft.eval.evaluate import trial_rngs
+    from clipft.eval.protocol import trial_rngs
 
     policy = load_policy(trained_policy)
     inputs = np.random.default_rng(0).uniform(-0.5, 0.5, size=(2, 13)).astype(np.float32)

@@ -122,7 +122,7 @@ def test_goal_oracle_for_a_base_scores_the_whole_distance_on_every_axis():
 @pytest.mark.parametrize("task", [CHAIR, BOX], ids=lambda task: task.name)
 def test_goal_oracle_closes_the_loop_with_the_tasks_gains_and_no_signal_does_not(task):
     from clipft.control.sim_world import SimWorld
-    from clipft.eval.evaluate import trial_variation
+    from clipft.eval.protocol import trial_variation
     from clipft.scorers import ScorerConfig, column_controller
 
     config = column_controller(ControllerConfig(), ScorerConfig(name="Goal", kind="goal"), task)
@@ -249,7 +249,8 @@ def test_a_longer_run_repeats_the_protocol_on_the_next_seeds_initial_positions_a
     """--trials=60 at seed 0 is the 30-trial protocol at seed 0 and then at seed 1: same starts, same
     random moves, so the same records; results give each set's success and a Wilson interval."""
     from clipft.eval.config import EvalConfig, ScorerConfig
-    from clipft.eval.evaluate import evaluate, trial_rngs, trial_variation
+    from clipft.eval.evaluate import evaluate
+    from clipft.eval.protocol import trial_rngs, trial_variation
 
     assert trial_variation(0, 30 + 7, BOX) == trial_variation(1, 7, BOX) != trial_variation(0, 7, BOX)
     assert trial_rngs(0, BOX, "Goal", [37])[0].random() == trial_rngs(1, BOX, "Goal", [7])[0].random()
@@ -316,7 +317,7 @@ def test_follow_repeats_gradient_moves_in_the_closed_loop_and_the_results_score_
 
 
 def test_wilson_interval_known_values():
-    from clipft.eval.evaluate import wilson_interval
+    from clipft.eval.statistics import wilson_interval
 
     assert wilson_interval(0, 30) == pytest.approx((0.0, 0.11351), abs=1e-5)  # z^2 / (n + z^2)
     assert wilson_interval(30, 30) == pytest.approx((0.88649, 1.0), abs=1e-5)

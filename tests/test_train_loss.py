@@ -82,7 +82,7 @@ def frames(episodes, y=None):
 
 
 def test_accuracy_by_gap_bins_pairs_by_their_distance_change():
-    from clipft.eval.evaluate import accuracy_by_gap
+    from clipft.eval.text_accuracy import accuracy_by_gap
 
     correct = torch.tensor([True, False, True, True, False, True])
     gap = torch.tensor([0.001, 0.004, 0.007, 0.03, 0.03, 0.2])  # m

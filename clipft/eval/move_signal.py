@@ -1,8 +1,9 @@
 """The move signal measure of each CLIP column on held-out controller moves (``EvalConfig.move_datasets``).
 
 Beside text accuracy A (random pairs of thresholded frames), this scores R1 - R2 on the moves the
-controller itself makes (``clipft.train.moves.move_signal_metrics``). The "No signal" column is the
-reference of a signal that is always 0: silent on moves of the arm alone, and no sign anywhere.
+controller itself makes (``clipft.train.moves.move_signal_metrics``); ``report`` writes its tables.
+The "No signal" column is the reference of a signal that is always 0: silent on moves of the arm
+alone, and no sign anywhere.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import numpy as np
 
 from clipft.collect.config import ConfigError
 from clipft.scorers import build_scorer
-from clipft.train.moves import DISTANCE_LABELS, SIZE_LABELS, find_moves, load_moves, move_margins, move_signal_metrics
+from clipft.train.moves import find_moves, load_moves, move_margins, move_signal_metrics
 
 
 def move_signal_table(cfg, tasks, loaded: dict) -> dict:
@@ -59,44 +60,3 @@ def move_dataset_tasks(sources: list[str]) -> set[str]:
             )
         tasks.add(meta.task)
     return tasks
-
-
-def _value(value, digits: int = 2) -> str:
-    return "-" if value is None else f"{value:.{digits}f}"
-
-
-def move_signal_markdown(table: dict, section) -> list[str]:
-    """The sections of table.md for ``move_signal_table``'s answer (``section(title, header, rows)``)."""
-    rows, by_size, by_distance = [], [], []
-    for task, columns in table.items():
-        for scorer, metrics in columns.items():
-            rows.append(
-                [
-                    task,
-                    scorer,
-                    f"{_value(metrics['agreement'])} ({metrics['agreement_moves']})",
-                    f"{_value(metrics['still_abs_median'], 3)} / {_value(metrics['still_abs_p90'], 3)} "
-                    f"({metrics['still_moves']})",
-                    f"{_value(metrics['moving_abs_median'], 3)} ({metrics['moving_moves']})",
-                    _value(metrics["still_to_moving"]),
-                    _value(metrics["progress_correlation"]),
-                ]
-            )
-            for target, key in ((by_size, "agreement_by_size"), (by_distance, "agreement_by_distance")):
-                cells = [f"{_value(value)} ({count})" for value, count in metrics[key].values()]
-                target.append([task, scorer, *cells])
-    return [
-        section(
-            "Signal on held-out controller moves: sign agreement on moves that changed the distance, "
-            "abs(R1 - R2) on moves of the arm alone (median / p90) and on moves of the object (median), "
-            "their ratio, and the per-trial correlation of the accumulated signal with -distance",
-            ["Task", "Scorer", "agreement", "arm alone", "object moved", "ratio", "correlation"],
-            rows,
-        ),
-        section("Move sign agreement by the move's change of distance", ["Task", "Scorer", *SIZE_LABELS], by_size),
-        section(
-            "Move sign agreement by the distance to the goal before the move",
-            ["Task", "Scorer", *DISTANCE_LABELS],
-            by_distance,
-        ),
-    ]

@@ -218,7 +218,7 @@ def _record_batch(task: TaskSpec, cfg: MovesConfig, column: int, trials: list[in
     from clipft.collect.dataset import sample_frame
     from clipft.control.closed_loop import run_trials
     from clipft.control.sim_world import SimWorld
-    from clipft.eval.evaluate import trial_rngs, trial_variation
+    from clipft.eval.protocol import trial_rngs, trial_variation
     from clipft.scorers import build_scorer, column_controller
 
     scorer_config = cfg.scorers[column]
