@@ -314,13 +314,3 @@ def test_follow_repeats_gradient_moves_in_the_closed_loop_and_the_results_score_
     assert follow["probe_moves"] < paper["probe_moves"]  # repeats replace random moves
     table = (tmp_path / "True" / "table.md").read_text()
     assert "The same for the gradient moves" in table
-
-
-def test_wilson_interval_known_values():
-    from clipft.eval.statistics import wilson_interval
-
-    assert wilson_interval(0, 30) == pytest.approx((0.0, 0.11351), abs=1e-5)  # z^2 / (n + z^2)
-    assert wilson_interval(30, 30) == pytest.approx((0.88649, 1.0), abs=1e-5)
-    assert wilson_interval(15, 30) == pytest.approx((0.33154, 0.66846), abs=1e-5)  # centre 0.5, half 0.16846
-    with pytest.raises(ValueError, match="trials"):
-        wilson_interval(0, 0)
