@@ -12,6 +12,7 @@ LAYERS = {
     "": 1,  # clipft/__init__.py
     "errors": 1,
     "interrupt": 1,
+    "workers": 1,
     "tasks": 1,
     "models": 1,
     "preprocess": 1,
@@ -23,6 +24,7 @@ LAYERS = {
     "eval": 4,
     "baseline": 4,
     "score": 4,
+    "scorers": 4,
     "robots": 5,
     "cli": 6,
     "demo": 6,
@@ -30,16 +32,12 @@ LAYERS = {
 }
 """The layer of each top-level module or subpackage: a module imports its own layer or lower ones."""
 
-KNOWN = {
-    ("clipft.robots.run", "clipft.eval.config"),
-    ("clipft.robots.run", "clipft.eval.evaluate"),
-}
-"""Wrong-way imports that remain (docs/architecture.md, 'Where the code stands'): scorer
-construction still lives in eval. Fixed ones must leave this set; no new one may join it."""
+KNOWN: set[tuple[str, str]] = set()
+"""Wrong-way imports that remain (docs/architecture.md, 'Where the code stands'): none. A fixed one
+must leave this set; no new one may join it."""
 
 KNOWN_CYCLES = {
     ("clipft.collect.dataset", "clipft.collect.integrity"),
-    ("clipft.eval.evaluate", "clipft.eval.move_signal", "clipft.eval.moves"),
 }
 
 
