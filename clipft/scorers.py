@@ -84,7 +84,7 @@ def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
 
 def load_column_policy(config: ScorerConfig):
     """The PPO policy of a ``kind: ppo`` column (``clipft baseline ppo``'s policy.zip)."""
-    from clipft.baseline.ppo import load_policy
+    from clipft.baseline.policy import load_policy
 
     return load_policy(config.policy)
 
@@ -93,7 +93,7 @@ def check_column_policies(scorers: list[ScorerConfig], task_names: list[str], su
     """Every ppo column's policy loads and was trained on these tasks at this control step (checked
     before any trial)."""
     if any(scorer.kind == "ppo" for scorer in scorers):
-        from clipft.baseline.ppo import check_policy
+        from clipft.baseline.policy import check_policy
 
         for scorer in scorers:
             if scorer.kind == "ppo":

@@ -5,8 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from clipft.collect.config import Camera, ConfigError, parse_shard
+from clipft.collect.config import Camera, parse_shard
 from clipft.control.controller import ControllerConfig
+from clipft.errors import ConfigError
 from clipft.scorers import ScorerConfig
 from clipft.tasks import resolve_tasks
 

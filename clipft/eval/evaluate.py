@@ -21,7 +21,7 @@ import os
 import shutil
 from pathlib import Path
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.eval.config import EvalConfig
 from clipft.eval.records import EPISODES, absorb_worker_records, done_trials, repair_records
 from clipft.eval.report import write_outputs

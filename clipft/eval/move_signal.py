@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.scorers import build_scorer
 from clipft.train.moves import find_moves, load_moves, move_margins, move_signal_metrics
 

@@ -59,7 +59,7 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
         key = (batch.task, batch.scorer)
         steps = cfg.steps or task.episode_steps
         if scorer_configs[batch.scorer].kind == "ppo":  # a learned policy acts instead of the controller
-            from clipft.baseline.ppo import run_policy_trials
+            from clipft.baseline.rollout import run_policy_trials
 
             if batch.scorer not in scorers:
                 scorers[batch.scorer] = load_column_policy(scorer_configs[batch.scorer])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 from clipft.eval.config import EvalConfig
 from clipft.scorers import build_scorer
 from clipft.tasks import TaskSpec
@@ -28,7 +28,7 @@ def check_text_accuracy_datasets(sources: list[str]) -> None:
 
 def accuracy_by_gap(correct, gap) -> dict[str, list]:
     """{bin label: [accuracy or None, pairs]} of per-pair correctness (bool) binned by |y2 - y1| (m)."""
-    from clipft.train.loss import binned_share
+    from clipft.scoring import binned_share
 
     return binned_share(correct, np.ones(len(correct), dtype=bool), gap, GAP_EDGES, GAP_LABELS)
 
@@ -38,8 +38,8 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
     it, A by |y2 - y1| (``accuracy_by_gap``)."""
     import torch
 
+    from clipft.scoring import margin_correct, similarity_difference
     from clipft.train.data import load_task_frames, sample_pairs
-    from clipft.train.loss import margin_correct, similarity_difference
 
     table: dict = {}
     by_gap: dict = {}
