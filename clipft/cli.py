@@ -348,8 +348,10 @@ def _merge(argv: list[str]) -> int:
     parser.add_argument("sources", nargs="+", type=Path, help="finalized clipft datasets of the same task and settings")
     parser.add_argument("--output", type=Path, required=True, help="destination folder (must not exist)")
     args = parser.parse_args(argv)
+    from clipft.collect.card import write_card
     from clipft.collect.collector import stored_rollouts
-    from clipft.collect.dataset import DatasetMeta, merge_datasets, repo_id_for, write_card
+    from clipft.collect.dataset import DatasetMeta, repo_id_for
+    from clipft.collect.merge import merge_datasets
 
     if args.output.exists():
         raise SystemExit(f"error: {args.output} already exists; merge into a new folder")
@@ -391,7 +393,7 @@ def _info(argv: list[str]) -> int:
     )
     parser.add_argument("root", type=Path, help="a clipft dataset folder (OUTPUT/<task>)")
     args = parser.parse_args(argv)
-    from clipft.collect.dataset import summarise
+    from clipft.collect.card import summarise
 
     print(summarise(args.root))
     return 0
@@ -614,7 +616,7 @@ def main(argv: list[str] | None = None) -> int:
 def _user_errors() -> tuple[type[BaseException], ...]:
     errors: list[type[BaseException]] = [FileNotFoundError]
     for module, name in (
-        ("clipft.collect.dataset", "MergeError"),
+        ("clipft.collect.merge", "MergeError"),
         ("clipft.collect.integrity", "DatasetDamaged"),
         ("clipft.sim.metaworld_scene", "RenderBackendError"),
         ("clipft.models", "ModelError"),

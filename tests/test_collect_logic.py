@@ -104,7 +104,7 @@ def test_shard_targets_add_up(total, count):
 def test_image_statistics_use_evenly_spaced_frames_and_are_restored(monkeypatch):
     import lerobot.datasets.lerobot_dataset as lerobot_dataset
 
-    from clipft.collect.dataset import sampled_image_statistics
+    from clipft.collect.writer import sampled_image_statistics
 
     seen = {}
 

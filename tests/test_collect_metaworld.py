@@ -14,7 +14,8 @@ from conftest import Progress
 
 from clipft.collect.collector import StopRequest, behaviour_policy, collect, push_dataset, rollout
 from clipft.collect.config import CollectConfig, ConfigError
-from clipft.collect.dataset import DatasetMeta, dataset_features, load_samples
+from clipft.collect.dataset import DatasetMeta, dataset_features
+from clipft.collect.samples import load_samples
 from clipft.tasks import PAPER_TASKS
 
 pytestmark = pytest.mark.metaworld
@@ -89,7 +90,7 @@ def test_every_sample_obeys_the_threshold_and_both_directions_exist(six_task_dat
 
 
 def test_coverage_counts_match_the_data_and_the_card(six_task_datasets):
-    from clipft.collect.dataset import coverage
+    from clipft.collect.samples import coverage
 
     cfg, results = six_task_datasets
     for result in results:
@@ -223,7 +224,7 @@ def test_shards_over_machines_merge(tmp_path):
 
 
 def test_merging_the_same_shard_twice_is_refused(tmp_path):
-    from clipft.collect.dataset import MergeError, merge_datasets
+    from clipft.collect.merge import MergeError, merge_datasets
 
     result = collect(
         CollectConfig(task="window-close", samples=20, output=str(tmp_path), **SMALL), progress_factory=Progress()

@@ -167,7 +167,8 @@ def test_recorded_moves_are_every_control_step_and_repeat_eval_trials(recorded_m
     from conftest import Progress
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from clipft.collect.dataset import DatasetMeta, load_samples
+    from clipft.collect.dataset import DatasetMeta
+    from clipft.collect.samples import load_samples
     from clipft.eval.config import EvalConfig, ScorerConfig
     from clipft.eval.evaluate import evaluate
 
@@ -318,7 +319,7 @@ def test_a_move_dataset_cut_by_a_kill_resumes_to_the_same_moves(recorded_moves, 
 
     from conftest import Progress
 
-    from clipft.collect.dataset import load_samples
+    from clipft.collect.samples import load_samples
     from clipft.eval.moves import collect_moves
 
     config, ((_, root, _, _),) = recorded_moves

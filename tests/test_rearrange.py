@@ -158,7 +158,8 @@ def test_collect_writes_a_lerobot_dataset_of_both_directions(tmp_path):
 
     from clipft.collect.collector import collect
     from clipft.collect.config import CollectConfig
-    from clipft.collect.dataset import DatasetMeta, load_samples
+    from clipft.collect.dataset import DatasetMeta
+    from clipft.collect.samples import load_samples
 
     cfg = CollectConfig(task="box-rearrangement", samples=60, output=str(tmp_path / "data"), image_size=64)
     [result] = collect(cfg)

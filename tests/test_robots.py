@@ -236,7 +236,8 @@ def test_record_teleoperated_episodes_into_the_collect_schema_that_plain_lerobot
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from clipft.cli import main
-    from clipft.collect.dataset import DatasetMeta, load_samples
+    from clipft.collect.dataset import DatasetMeta
+    from clipft.collect.samples import load_samples
 
     output = tmp_path / "data"
     argv = ["record", "--robot.type=clipft_sim_arm", f"--robot.calibration_dir={tmp_path}", "--robot.image_size=64"]

@@ -149,7 +149,7 @@ def dataset(tmp_path_factory) -> Path:
 
 @pytest.mark.metaworld
 def test_a_clipft_dataset_scores_against_its_own_texts_and_y(model_config, dataset, tmp_path, capsys):
-    from clipft.collect.dataset import load_samples
+    from clipft.collect.samples import load_samples
 
     code = main(
         [

@@ -27,21 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
+from clipft.collect.card import write_card
 from clipft.collect.config import CollectConfig, ConfigError
-from clipft.collect.dataset import (
-    CLIPFT_META,
-    DatasetMeta,
-    create_dataset,
-    load_samples,
-    merge_datasets,
-    open_dataset,
-    recover_merge,
-    repo_id_for,
-    sample_frame,
-    sampled_image_statistics,
-    write_card,
-)
+from clipft.collect.dataset import CLIPFT_META, DatasetMeta, create_dataset, open_dataset, repo_id_for, sample_frame
 from clipft.collect.integrity import DatasetDamaged, inspect_dataset, repair_dataset, seal_episode
+from clipft.collect.merge import merge_datasets, recover_merge
+from clipft.collect.samples import load_samples
+from clipft.collect.writer import sampled_image_statistics
 from clipft.interrupt import StopRequest, supervise
 from clipft.tasks import TaskSpec
 

@@ -161,7 +161,8 @@ def _check_resumable(root: Path, cfg: MovesConfig) -> None:
 def _record_task(task: TaskSpec, root: Path, cfg: MovesConfig, loaded: dict, stop, progress) -> int:
     """Append the task's missing trials to its dataset; returns the episodes it holds."""
     from clipft.collect.collector import EpisodeWriter, stored_rollouts
-    from clipft.collect.dataset import DatasetMeta, create_dataset, open_dataset, sampled_image_statistics
+    from clipft.collect.dataset import DatasetMeta, create_dataset, open_dataset
+    from clipft.collect.writer import sampled_image_statistics
 
     _, stored = stored_rollouts(root)
     progress.update(len(stored))

@@ -1,0 +1,68 @@
+"""How clipft writes LeRobot episodes: PNGs encoded in a thread, image statistics from a few frames.
+
+Both keep LeRobot's own formats and computations and only change their cost; sealing each
+episode for durability is :func:`clipft.collect.integrity.seal_episode`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+
+class PngWriter:
+    """Threaded PNG writer with LeRobot's image-writer interface, at zlib level 1.
+
+    LeRobot writes dataset images synchronously at level 6 (~11 ms per 224x224 frame here);
+    level 1 is ~4 ms for ~8% more bytes, still lossless, and the encoding overlaps rendering.
+    """
+
+    def __init__(self) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="clipft-png")
+        self._pending: list[Future] = []
+
+    def save_image(self, image, fpath: Path, compress_level: int = 1) -> None:
+        from lerobot.datasets.image_writer import write_image
+
+        self._pending.append(self._pool.submit(write_image, image, fpath, 1))
+
+    def wait_until_done(self) -> None:
+        pending, self._pending = self._pending, []
+        for future in pending:
+            future.result()
+
+    def stop(self) -> None:
+        self.wait_until_done()
+        self._pool.shutdown()
+
+
+@contextmanager
+def sampled_image_statistics(frames_per_episode: int) -> Iterator[None]:
+    """Compute LeRobot's per-episode image statistics from ``frames_per_episode`` evenly spaced frames.
+
+    LeRobot decodes up to 100 frames of every episode for per-channel image statistics (mean,
+    std, quantiles), a large share of collection time on a small CPU. The statistics stay LeRobot's own computation, only on fewer
+    frames, as LeRobot itself already subsamples long episodes. Non-image features are untouched.
+    """
+    import lerobot.datasets.lerobot_dataset as lerobot_dataset
+
+    original = lerobot_dataset.compute_episode_stats
+
+    def compute_episode_stats(episode_data: dict, features: dict, *args, **kwargs):
+        thinned = dict(episode_data)
+        for key, feature in features.items():
+            paths = thinned.get(key)
+            if feature["dtype"] in ("image", "video") and isinstance(paths, list) and len(paths) > frames_per_episode:
+                indices = np.linspace(0, len(paths) - 1, frames_per_episode).round().astype(int)
+                thinned[key] = [paths[index] for index in indices]
+        return original(thinned, features, *args, **kwargs)
+
+    lerobot_dataset.compute_episode_stats = compute_episode_stats
+    try:
+        yield
+    finally:
+        lerobot_dataset.compute_episode_stats = original
