@@ -127,26 +127,85 @@ def _check_flags(config_class, argv: list[str], command: str) -> None:
                 )
 
 
-def _parse_config(config_class, argv: list[str]):
+_BOOLEAN_WORDS = {"true", "false", "yes", "no", "on", "off", "1", "0"}
+
+
+def _is_list(config_class, name: str) -> bool:
+    import typing
+
+    return typing.get_origin(typing.get_type_hints(config_class)[name]) is list
+
+
+def _bare_words_as_flags(config_class, argv: list[str], positional: str) -> list[str]:
+    """``clipft info ROOT`` and ``clipft merge A B --output C``: the bare words (those that are no
+    flag's value) become ``--root=ROOT`` or ``--sources=["A", "B"]`` (a list field takes them all)."""
+    import json
+
+    switches = _boolean_fields(config_class)
+    words, flags = [], []
+    position = 0
+    while position < len(argv):
+        argument = argv[position]
+        following = argv[position + 1] if position + 1 < len(argv) else None
+        if not argument.startswith("-") or argument == "-":
+            words.append(argument)
+        elif "=" in argument or argument in ("-h", "--help") or following is None:
+            flags.append(argument)
+        elif argument[2:].replace("-", "_") in switches:  # a bare switch, unless true/false follows
+            if following.lower() in _BOOLEAN_WORDS:
+                flags += [argument, following]
+                position += 1
+            else:
+                flags.append(argument + "=true")
+        elif following.startswith("--"):
+            flags.append(argument)
+        else:
+            flags += [argument, following]
+            position += 1
+        position += 1
+    if not words:
+        return flags
+    many = _is_list(config_class, positional)
+    if not many and len(words) > 1:
+        command = _COMMAND_OF[config_class.__name__]
+        raise ConfigError(
+            f"one {positional.upper()} expected, got {len(words)} ({' '.join(words)}); see `clipft {command} --help`"
+        )
+    return [f"--{positional}={json.dumps(words) if many else words[0]}", *flags]
+
+
+def _parse_config(config_class, argv: list[str], positional: str | None = None):
     """Parse an optional leading YAML path plus flags into a typed config (draccus).
 
-    Whatever draccus refuses (a value of the wrong type, an unknown key, a file that is not
-    YAML) becomes a ConfigError: one line naming the option or key and what is accepted.
+    With ``positional`` (a field name) the bare words fill that field instead (``clipft info
+    ROOT``). Whatever draccus refuses (a value of the wrong type, an unknown key, a file that is
+    not YAML, a required option left out) becomes a ConfigError: one line naming the option or
+    key and what is accepted.
     """
     import draccus
     from draccus.utils import DecodingError, ParsingError
 
     command = _COMMAND_OF.get(config_class.__name__, "COMMAND")
     config_path = None
-    if argv and not argv[0].startswith("-"):
-        config_path = argv[0]
-        argv = argv[1:]
-        if not Path(config_path).is_file():
-            raise ConfigError(f"config file {config_path!r} does not exist; give a YAML file of `clipft {command}`")
+    if positional is not None:
+        argv = _bare_words_as_flags(config_class, argv, positional)
+        word = positional.upper()
+        prog = (
+            f"clipft {command} {word} [{word} ...]"
+            if _is_list(config_class, positional)
+            else f"clipft {command} {word}"
+        )
+    else:
+        prog = f"clipft {command} [CONFIG.yaml]" if _field_names(config_class) else f"clipft {command}"
+        if argv and not argv[0].startswith("-"):
+            config_path = argv[0]
+            argv = argv[1:]
+            if not Path(config_path).is_file():
+                raise ConfigError(f"config file {config_path!r} does not exist; give a YAML file of `clipft {command}`")
     argv = _normalise_flags(argv, _boolean_fields(config_class))
     _check_flags(config_class, argv, command)
     try:
-        return draccus.parse(config_class=config_class, config_path=config_path, args=argv)
+        config = draccus.parse(config_class=config_class, config_path=config_path, args=argv, prog=prog)
     except DecodingError as error:
         where = ".".join(error.key_path)
         message = str(error.message)
@@ -171,6 +230,11 @@ def _parse_config(config_class, argv: list[str]):
             f"config file {config_path} is not valid YAML ({position}{problem}); "
             f"it must be a mapping of the options of `clipft {command}`"
         ) from None
+    missing = [name for name in getattr(config_class, "required", ()) if getattr(config, name) in (None, [])]
+    if missing:
+        named = [name.upper() if name == positional else "--" + name.replace("_", "-") for name in missing]
+        raise ConfigError(f"missing {' and '.join(named)}; `clipft {command} --help` shows the usage and an example")
+    return config
 
 
 def _nested_class(config_class, path: list[str]):
@@ -194,6 +258,17 @@ _COMMAND_OF = {
     "PPOConfig": "baseline ppo",
     "RunConfig": "run",
     "RecordConfig": "record",
+    "ScoreConfig": "score",
+    "MovesConfig": "collect-moves",
+    "DemoConfig": "demo",
+    "MergeEvalConfig": "merge-eval",
+    "PublishConfig": "publish",
+    "MergeConfig": "merge",
+    "PushConfig": "push",
+    "InfoConfig": "info",
+    "RepairConfig": "repair",
+    "CalibrateConfig": "calibrate",
+    "GoalConfig": "goal",
 }
 
 
@@ -292,62 +367,44 @@ def _baseline(argv: list[str]) -> int:
 
 
 def _demo(argv: list[str]) -> int:
-    if argv:
-        raise SystemExit("usage: clipft demo   (no options: it runs datasets/, recipes/ and eval/demo.yaml)")
-    from clipft.demo import run_demo
+    from clipft.demo import DemoConfig, run_demo
 
+    _parse_config(DemoConfig, argv)
     return run_demo(main)
 
 
 def _merge_eval(argv: list[str]) -> int:
-    import argparse
+    from clipft.eval.config import MergeEvalConfig
 
-    parser = argparse.ArgumentParser(
-        prog="clipft merge-eval", description="Join the output folders of `clipft eval --shard i/N` runs of one suite."
-    )
-    parser.add_argument("shards", nargs="+", type=Path, help="the shards' eval output folders")
-    parser.add_argument("--output", type=Path, required=True, help="destination folder (new or empty)")
-    args = parser.parse_args(argv)
+    cfg = _parse_config(MergeEvalConfig, argv, positional="shards")
     from clipft.eval.evaluate import merge_evaluations
 
-    results = merge_evaluations(args.shards, args.output)
-    print((args.output / "table.md").read_text())
+    results = merge_evaluations(cfg.shards, cfg.output)
+    print((cfg.output / "table.md").read_text())
     if not results["complete"]:
         print(f"note: {results['missing_trials']} trials of the suite are in none of the shards")
-    print(f"merged {len(args.shards)} shards into {args.output}")
+    print(f"merged {len(cfg.shards)} shards into {cfg.output}")
     return 0
 
 
 def _publish(argv: list[str]) -> int:
-    import argparse
+    from clipft.train.config import PublishConfig
 
-    parser = argparse.ArgumentParser(
-        prog="clipft publish", description="Upload a run's exported model with huggingface_hub."
-    )
-    parser.add_argument("run", type=Path, help="a finished run folder (or its export/ folder)")
-    parser.add_argument("--repo-id", required=True, help="Hub model id, e.g. ORG/clipft-tiny")
-    parser.add_argument("--dry-run", action="store_true", help="list what would be uploaded, upload nothing")
-    parser.add_argument("--private", action="store_true", help="create the repo private")
-    args = parser.parse_args(argv)
+    cfg = _parse_config(PublishConfig, argv, positional="run")
     from clipft.train.export import publish
 
-    files = publish(args.run, args.repo_id, dry_run=args.dry_run, private=args.private)
-    verb = "would upload" if args.dry_run else "uploaded"
-    print(f"{verb} {len(files)} files to https://huggingface.co/{args.repo_id}:")
+    files = publish(cfg.run, cfg.repo_id, dry_run=cfg.dry_run, private=cfg.private)
+    verb = "would upload" if cfg.dry_run else "uploaded"
+    print(f"{verb} {len(files)} files to https://huggingface.co/{cfg.repo_id}:")
     for name in files:
         print(f"  {name}")
     return 0
 
 
 def _merge(argv: list[str]) -> int:
-    import argparse
+    from clipft.collect.config import MergeConfig
 
-    parser = argparse.ArgumentParser(
-        prog="clipft merge", description="Merge clipft datasets of one task into one LeRobot dataset."
-    )
-    parser.add_argument("sources", nargs="+", type=Path, help="finalized clipft datasets of the same task and settings")
-    parser.add_argument("--output", type=Path, required=True, help="destination folder (must not exist)")
-    args = parser.parse_args(argv)
+    args = _parse_config(MergeConfig, argv, positional="sources")
     from clipft.collect.card import write_card
     from clipft.collect.collector import stored_rollouts
     from clipft.collect.dataset import DatasetMeta, repo_id_for
@@ -369,15 +426,9 @@ def _merge(argv: list[str]) -> int:
 
 
 def _push(argv: list[str]) -> int:
-    import argparse
+    from clipft.collect.config import PushConfig
 
-    parser = argparse.ArgumentParser(
-        prog="clipft push", description="Publish a collected dataset with LeRobot's push_to_hub."
-    )
-    parser.add_argument("root", type=Path, help="a finalized clipft dataset folder")
-    parser.add_argument("--repo-id", required=True, help="Hub dataset id, e.g. ORG/clipft-window-open")
-    parser.add_argument("--private", action="store_true", help="create the repo private")
-    args = parser.parse_args(argv)
+    args = _parse_config(PushConfig, argv, positional="root")
     from clipft.collect.collector import push_dataset
 
     push_dataset(args.root, args.repo_id, private=args.private)
@@ -386,13 +437,9 @@ def _push(argv: list[str]) -> int:
 
 
 def _info(argv: list[str]) -> int:
-    import argparse
+    from clipft.collect.config import InfoConfig
 
-    parser = argparse.ArgumentParser(
-        prog="clipft info", description="Summarise a clipft dataset, loaded with plain lerobot."
-    )
-    parser.add_argument("root", type=Path, help="a clipft dataset folder (OUTPUT/<task>)")
-    args = parser.parse_args(argv)
+    args = _parse_config(InfoConfig, argv, positional="root")
     from clipft.collect.card import summarise
 
     print(summarise(args.root))
@@ -400,16 +447,9 @@ def _info(argv: list[str]) -> int:
 
 
 def _repair(argv: list[str]) -> int:
-    import argparse
+    from clipft.collect.config import RepairConfig
 
-    parser = argparse.ArgumentParser(
-        prog="clipft repair",
-        description="Check a clipft dataset file by file; keep its longest intact run of episodes and rebuild "
-        "LeRobot's metadata from them (then `clipft collect ... --resume` refills it to M).",
-    )
-    parser.add_argument("root", type=Path, help="a clipft dataset folder (OUTPUT/<task>)")
-    parser.add_argument("--check", action="store_true", help="only report what is wrong, change nothing")
-    args = parser.parse_args(argv)
+    args = _parse_config(RepairConfig, argv, positional="root")
     from clipft.collect.integrity import inspect_dataset, repair_dataset
 
     if not (args.root / "meta").is_dir():
@@ -524,15 +564,15 @@ def _record(argv: list[str]) -> int:
 
 
 def _calibrate(argv: list[str]) -> int:
-    from clipft.robots.calibrate import calibrate_main
+    from clipft.robots.calibrate import CalibrateConfig, calibrate_command
 
-    return calibrate_main(argv)
+    return calibrate_command(_parse_config(CalibrateConfig, argv))
 
 
 def _goal(argv: list[str]) -> int:
-    from clipft.robots.calibrate import goal_main
+    from clipft.robots.calibrate import GoalConfig, goal_command
 
-    return goal_main(argv)
+    return goal_command(_parse_config(GoalConfig, argv))
 
 
 COMMANDS: dict[str, Callable[[list[str]], int]] = {

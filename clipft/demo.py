@@ -11,6 +11,7 @@ continues where it stopped and a finished one only reprints.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from importlib import resources
 
 STAGES = (
@@ -51,6 +52,17 @@ def spec_folders() -> dict[str, str]:
             f"the demo's specs are missing ({', '.join(missing)}); run clipft demo from a clone of the repository"
         )
     return {name: str(folder) for name, folder in folders.items()}
+
+
+@dataclass
+class DemoConfig:
+    """The whole pipeline on a small default: collect, record moves, train the tiny model, evaluate (~21 min).
+
+    It has no options: it runs datasets/demo.yaml, recipes/demo.yaml and eval/demo.yaml, and run
+    again it continues where it stopped.
+
+    Example: clipft demo
+    """
 
 
 def run_demo(main) -> int:

@@ -71,3 +71,23 @@ def test_clipft_debug_shows_the_traceback(tmp_path, monkeypatch):
     monkeypatch.setenv("CLIPFT_DEBUG", "1")
     with pytest.raises(ConfigError, match="couldn't parse"):
         main(["collect", "--samples", "abc", "--output", str(tmp_path / "out")])
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["info"], "missing ROOT; `clipft info --help`"),
+        (["info", "a", "b"], "one ROOT expected, got 2 (a b)"),
+        (["merge", "a", "b"], "missing --output; `clipft merge --help`"),
+        (["merge-eval", "--output", "x"], "missing SHARDS"),
+        (["push", "d"], "missing --repo-id"),
+        (["publish", "run"], "missing --repo-id"),
+        (["repair", "d", "--chek"], "unknown option --chek (did you mean check?)"),
+        (["calibrate", "--image-size", "abc"], "--image-size: couldn't parse 'abc' into an int"),
+        (["goal", "--marker-id", "x"], "--marker-id: couldn't parse 'x' into an int"),
+        (["demo", "--fast"], "unknown option --fast; `clipft demo --help`"),
+    ],
+)
+def test_the_small_commands_answer_bad_input_in_one_line(tmp_path, capsys, argv, expected):
+    assert main(argv) == 2
+    assert expected in one_line_error(capsys)

@@ -225,3 +225,37 @@ def test_demo_stages_are_valid_commands():
     train = _parse_config(TrainConfig, [f"{folders['recipes']}/demo.yaml"])
     assert train.data.datasets == ["outputs/demo/drawer-open"]
     assert train.data.move_datasets == ["outputs/demo/moves/drawer-open"] and train.data.tie_pairs > 0
+
+
+def test_every_subcommand_but_bench_parses_a_draccus_config_with_usage_and_an_example(capsys):
+    import clipft.cli
+
+    for command in clipft.cli.COMMANDS:
+        if command in ("bench", "baseline"):
+            continue
+        with pytest.raises(SystemExit) as exit_:
+            main([command, "--help"])
+        assert exit_.value.code == 0, command
+        out = capsys.readouterr().out
+        assert out.startswith(f"usage: clipft {command}"), (command, out[:80])
+        assert "Example: clipft " in out, command
+    assert "ArgumentParser" not in Path(clipft.cli.__file__).read_text()  # one parsing style
+
+
+def test_dataset_commands_take_their_folders_as_bare_words_and_flags_in_both_spellings():
+    from clipft.collect.config import MergeConfig, RepairConfig
+    from clipft.robots.calibrate import CalibrateConfig
+    from clipft.train.config import PublishConfig
+
+    for argv in (["d", "--check"], ["--check", "d"], ["--check=true", "d"], ["d", "--check", "true"]):
+        cfg = _parse_config(RepairConfig, argv, positional="root")
+        assert (cfg.root, cfg.check) == (Path("d"), True), argv
+    assert _parse_config(RepairConfig, ["d", "--check", "false"], positional="root").check is False
+    merge = _parse_config(MergeConfig, ["a", "b c", "--output", "out"], positional="sources")
+    assert merge.sources == [Path("a"), Path("b c")] and merge.output == Path("out")
+    publish = _parse_config(PublishConfig, ["--repo-id", "o/n", "run", "--dry-run"], positional="run")
+    assert (publish.run, publish.repo_id, publish.dry_run, publish.private) == (Path("run"), "o/n", True, False)
+    assert _parse_config(PublishConfig, ["run", "--repo_id=o/n"], positional="run").repo_id == "o/n"
+    for argv in (["--image-size", "64", "--sim"], ["--image_size=64", "--sim=true"]):
+        cfg = _parse_config(CalibrateConfig, argv)
+        assert (cfg.image_size, cfg.sim, cfg.check) == (64, True, 0)

@@ -1,7 +1,8 @@
 """Write docs/reference.md, every option of every ``clipft`` command, from the code that parses them.
 
-Commands parsed by draccus are read from their config dataclasses (field, type, default, the
-field's docstring, nested configs as dotted names); commands parsed by argparse from their parsers.
+Every command but ``bench`` is parsed by draccus and read from its config dataclass (field, type,
+default, the field's docstring, nested configs as dotted names); the benchmarks from their argparse
+parsers.
 
     python tools/reference.py > docs/reference.md   # regenerate
     python tools/reference.py --check               # exit 1 when docs/reference.md is not current
@@ -111,6 +112,8 @@ def option_rows(config, prefix: str = "") -> list[list[str]]:
             rows += option_rows(value, name + ".")
             continue
         default = value.type if is_choice_type(kind) and hasattr(value, "type") else value_text(value)
+        if item.name in getattr(type(config), "required", ()):
+            default = "required"
         shown_type = f"{type_name(kind)} (choice: --{name}.type)" if is_choice_type(kind) else type_name(kind)
         rows.append(
             [f"`{name}`", f"`{cell(shown_type)}`", f"`{cell(default)}`", cell(field_docstring(type(config), item.name))]
@@ -197,14 +200,15 @@ def render() -> str:
 
     from clipft import cli
     from clipft.baseline.config import PPOConfig
-    from clipft.collect.config import CollectConfig
-    from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.collect.config import CollectConfig, InfoConfig, MergeConfig, PushConfig, RepairConfig
+    from clipft.eval.config import EvalConfig, MergeEvalConfig, ScorerConfig
     from clipft.eval.moves import MovesConfig
     from clipft.robots import config_robots, teleop
+    from clipft.robots.calibrate import CalibrateConfig, GoalConfig
     from clipft.robots.record import RecordConfig
     from clipft.robots.run import RunConfig
     from clipft.score.config import ScoreConfig
-    from clipft.train.config import TrainConfig
+    from clipft.train.config import PublishConfig, TrainConfig
 
     sections = [
         "# Command reference\n\n"
@@ -240,8 +244,17 @@ def render() -> str:
         "## Teleoperator types (`--teleop.type=...` of clipft record)\n\n"
         "clipft's own; LeRobot's teleoperators (keyboard_rover, keyboard_ee, gamepad, ...) work too.\n",
     )
-    for name in ("merge-eval", "publish", "merge", "push", "info", "repair", "calibrate", "goal"):
-        sections.append(argparse_section(f"clipft {name}", captured_parser(cli.COMMANDS[name], [])))
+    for config_class, usage in (
+        (MergeEvalConfig, "clipft merge-eval SHARDS [SHARDS ...] --output=DIR [--option=value ...]"),
+        (PublishConfig, "clipft publish RUN --repo-id=ORG/NAME [--option=value ...]"),
+        (MergeConfig, "clipft merge SOURCES [SOURCES ...] --output=DIR"),
+        (PushConfig, "clipft push ROOT --repo-id=ORG/NAME [--option=value ...]"),
+        (InfoConfig, "clipft info ROOT"),
+        (RepairConfig, "clipft repair ROOT [--check]"),
+        (CalibrateConfig, "clipft calibrate [CONFIG.yaml] [--option=value ...]"),
+        (GoalConfig, "clipft goal [CONFIG.yaml] [--option=value ...]"),
+    ):
+        sections.append(config_section(f"clipft {cli._COMMAND_OF[config_class.__name__]}", usage, config_class))
     for name in ("collect", "train", "eval", "ppo", "score"):
         sections.append(argparse_section(f"clipft bench {name}", captured_parser(cli.COMMANDS["bench"], [name])))
     sections.append(

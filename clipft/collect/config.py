@@ -148,3 +148,67 @@ def check_writable(folder: Path) -> None:
         raise ConfigError(f"--output {folder}: {existing} exists and is not a folder")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise ConfigError(f"--output {folder}: {existing} is not writable; choose a folder you can write to")
+
+
+# The dataset commands (clipft info, repair, merge, push): a folder first, then flags.
+
+
+@dataclass
+class InfoConfig:
+    """Summarise a clipft dataset, loaded with plain lerobot.
+
+    Example: clipft info outputs/datasets/window-open
+    """
+
+    root: Path | None = None
+    """The dataset folder (OUTPUT/<task>); also the first bare argument."""
+
+    required = ("root",)
+
+
+@dataclass
+class RepairConfig:
+    """Check a clipft dataset file by file; keep its longest intact run of episodes and rebuild LeRobot's
+    metadata from them (then `clipft collect ... --resume` refills it to M).
+
+    Example: clipft repair outputs/datasets/window-open --check
+    """
+
+    root: Path | None = None
+    """The dataset folder (OUTPUT/<task>); also the first bare argument."""
+    check: bool = False
+    """Only report what is wrong, change nothing (exit code 1 when something is)."""
+
+    required = ("root",)
+
+
+@dataclass
+class MergeConfig:
+    """Merge clipft datasets of one task (from --shard runs or interrupted workers) into one LeRobot dataset.
+
+    Example: clipft merge part0/window-open part1/window-open --output all/window-open
+    """
+
+    sources: list[Path] = field(default_factory=list)
+    """Finalized clipft datasets of the same task and settings; also the bare arguments."""
+    output: Path | None = None
+    """Destination folder (must not exist)."""
+
+    required = ("sources", "output")
+
+
+@dataclass
+class PushConfig:
+    """Publish a collected dataset to the Hugging Face Hub with LeRobot's push_to_hub.
+
+    Example: clipft push outputs/datasets/window-open --repo-id ORG/clipft-window-open
+    """
+
+    root: Path | None = None
+    """A finalized clipft dataset folder; also the first bare argument."""
+    repo_id: str | None = None
+    """Hub dataset id, e.g. ORG/clipft-window-open."""
+    private: bool = False
+    """Create the repo private."""
+
+    required = ("root", "repo_id")

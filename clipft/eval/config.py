@@ -144,3 +144,18 @@ class EvalConfig:
         """The trial numbers this shard runs."""
         index, count = self.shard_index_and_count()
         return [trial for trial in range(self.trials) if trial % count == index]
+
+
+@dataclass
+class MergeEvalConfig:
+    """Join the output folders of `clipft eval --shard i/N` runs of one suite into one evaluation.
+
+    Example: clipft merge-eval eval-0 eval-1 --output outputs/eval/paper-sim
+    """
+
+    shards: list[Path] = field(default_factory=list)
+    """The shards' eval output folders; also the bare arguments."""
+    output: Path | None = None
+    """Destination folder (new or empty)."""
+
+    required = ("shards", "output")

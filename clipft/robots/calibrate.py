@@ -9,8 +9,8 @@ box-rearrangement twin with markers instead of reading a photo (a rehearsal of t
 
 from __future__ import annotations
 
-import argparse
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -66,7 +66,7 @@ def _references(path: str) -> list[ReferenceMarker]:
         ) from error
 
 
-def _intrinsics(args, image: np.ndarray) -> CameraIntrinsics:
+def _intrinsics(args: CalibrateConfig, image: np.ndarray) -> CameraIntrinsics:
     if args.intrinsics:
         if not Path(args.intrinsics).is_file():
             raise FiducialError(f"--intrinsics {args.intrinsics} does not exist")
@@ -76,21 +76,33 @@ def _intrinsics(args, image: np.ndarray) -> CameraIntrinsics:
     raise FiducialError("give the camera's --intrinsics JSON (fx, fy, cx, cy, distortion) or its vertical --fovy")
 
 
-def calibrate_main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="clipft calibrate", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--image", help="a photo from the fixed camera showing the reference markers")
-    parser.add_argument("--intrinsics", help="JSON with fx, fy, cx, cy[, distortion] (pixels)")
-    parser.add_argument("--fovy", type=float, help="vertical field of view (degrees), for a distortion-free camera")
-    parser.add_argument(
-        "--references", help="YAML/JSON list of {id, x, y, size[, z]}: the markers' table positions (m)"
-    )
-    parser.add_argument("--sim", action="store_true", help="calibrate on the box-rearrangement twin's camera instead")
-    parser.add_argument("--image-size", type=int, default=640, help="with --sim: rendered image size")
-    parser.add_argument("--output", default="outputs/calibration/table.json")
-    parser.add_argument(
-        "--check", type=int, default=0, help="with --sim: measure marker positions on this many twin scenes afterwards"
-    )
-    args = parser.parse_args(argv)
+@dataclass
+class CalibrateConfig:
+    """The camera's pose in the table frame from reference markers in one photo of the fixed camera.
+
+    Example: clipft calibrate --image photo.png --intrinsics camera.json --references markers.yaml
+    """
+
+    image: str | None = None
+    """A photo from the fixed camera showing the reference markers."""
+    intrinsics: str | None = None
+    """JSON with fx, fy, cx, cy[, distortion] (pixels)."""
+    fovy: float | None = None
+    """Vertical field of view (degrees), for a distortion-free camera."""
+    references: str | None = None
+    """YAML/JSON list of {id, x, y, size[, z]}: the markers' table positions (m)."""
+    sim: bool = False
+    """Calibrate on the box-rearrangement twin's camera instead."""
+    image_size: int = 640
+    """With --sim: rendered image size."""
+    output: str = "outputs/calibration/table.json"
+    """Where the calibration is saved."""
+    check: int = 0
+    """With --sim: measure marker positions on this many twin scenes afterwards."""
+
+
+def calibrate_command(args: CalibrateConfig) -> int:
+    """``clipft calibrate``: calibrate, save the table frame, print the camera's position."""
     if args.check and not args.sim:
         raise FiducialError("--check needs --sim (ground truth comes from the simulated twin)")
     if args.sim:
@@ -145,18 +157,31 @@ def check_positions(frame: TableFrame, scenes: int, image_size: int) -> dict[str
     return errors
 
 
-def goal_main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(
-        prog="clipft goal", description="Capture the goal: place the object at its goal, then read its marker."
-    )
-    parser.add_argument("--calibration", default="outputs/calibration/table.json")
-    parser.add_argument("--image", help="a photo with the object's marker at the goal")
-    parser.add_argument("--marker-id", type=int, default=0)
-    parser.add_argument("--marker-height", type=float, default=0.05, help="height (m) of the marker above the table")
-    parser.add_argument("--sim", action="store_true", help="use the box twin with the red box placed at its goal")
-    parser.add_argument("--image-size", type=int, default=640)
-    parser.add_argument("--output", default="outputs/calibration/goal.json")
-    args = parser.parse_args(argv)
+@dataclass
+class GoalConfig:
+    """Capture the goal: place the object at its goal, then read its marker.
+
+    Example: clipft goal --image at-goal.png --marker-id 0 --marker-height 0.05
+    """
+
+    calibration: str = "outputs/calibration/table.json"
+    """The camera calibration written by `clipft calibrate`."""
+    image: str | None = None
+    """A photo with the object's marker at the goal."""
+    marker_id: int = 0
+    """The object's marker id."""
+    marker_height: float = 0.05
+    """Height (m) of the marker above the table."""
+    sim: bool = False
+    """Use the box twin with the red box placed at its goal."""
+    image_size: int = 640
+    """With --sim: rendered image size."""
+    output: str = "outputs/calibration/goal.json"
+    """Where the goal position is saved."""
+
+
+def goal_command(args: GoalConfig) -> int:
+    """``clipft goal``: the object's marker position at its goal, saved for `clipft run --goal-file`."""
     frame = TableFrame.load(args.calibration)
     truth = None
     if args.sim:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Literal
 
 from clipft.collect.config import ConfigError
@@ -191,3 +192,22 @@ class TrainConfig:
                 raise ConfigError("tensorboard: true needs the tensorboard package (pip install tensorboard)")
         if self.warmup_steps < 0:
             raise ConfigError(f"warmup_steps must be >= 0, got {self.warmup_steps}")
+
+
+@dataclass
+class PublishConfig:
+    """Upload a run's exported model (open_clip Hub folder and model card) with huggingface_hub.
+
+    Example: clipft publish outputs/runs/tiny --repo-id ORG/clipft-tiny --dry-run
+    """
+
+    run: Path | None = None
+    """A finished run folder (or its export/ folder); also the first bare argument."""
+    repo_id: str | None = None
+    """Hub model id, e.g. ORG/clipft-tiny."""
+    dry_run: bool = False
+    """List what would be uploaded, upload nothing."""
+    private: bool = False
+    """Create the repo private."""
+
+    required = ("run", "repo_id")
