@@ -6,6 +6,14 @@ resumed to the end. The result must equal the reference: the same samples (every
 image byte), the same final weights, the same trial records; and whatever was finished when a
 kill struck (saved episodes, complete checkpoints, recorded trials) must be in the result.
 
+With ``--aim window`` the kills are aimed instead at the moments where a kill can do damage:
+for collect while an episode is being saved (its PNGs under ``images/``) or while the newest data
+file is not yet sealed (no parquet footer, or no episode-metadata file beside it); for train while
+a checkpoint is being written (``checkpoints/.step-N.partial`` exists); for eval right after a
+trial record is appended. The harness polls the output folder, freezes the process group with
+SIGSTOP the moment the window opens, checks that it is still open (so the kill provably lands
+inside it) and then sends SIGKILL.
+
 Run: ``make faults`` (``python scripts/fault_injection.py --kills 3``; ``--only train`` ...).
 """
 
@@ -37,6 +45,8 @@ TRAIN = [
     "--data.validation-fraction", "0.34", "--data.validation-pairs", "50", "--cpu", "true", "--threads", "1",
 ]  # fmt: skip
 CHECKPOINT_EVERY = 5
+AIM = "random"
+"""``random``: kills at random moments; ``window``: aimed at the windows where a kill can do damage."""
 
 
 def clipft(*arguments: str) -> list[str]:
@@ -62,6 +72,112 @@ def _wait_for_group(group: int, timeout: float) -> bool:
             return True
         time.sleep(0.2)
     return False
+
+
+POLL_S = 0.002
+"""How often a window is polled for (a checkpoint write or an episode's sealing takes tens of ms)."""
+
+
+def run_killed_in_windows(command, resume, windows, rng, log, after_kill, timeout, parent_only=False) -> dict:
+    """Start ``command``; for each ``(name, is_open)`` of ``windows`` wait until ``is_open()`` returns a
+    description whose first word is new (letting 0-2 openings pass, so the kills fall on different episodes or checkpoints),
+    SIGSTOP the process group, check ``is_open()`` again (the kill then lands provably inside the
+    window), SIGKILL it (the parent alone with ``parent_only``), call ``after_kill()`` and restart
+    with ``resume``; then let the last resume finish."""
+    kills, orphans, snapshots, aimed = 0, 0, [], []
+    current = command
+    for name, is_open in windows:
+        skip = rng.randint(0, 2)
+        with log.open("a") as stream:
+            stream.write(f"\n$ {' '.join(current)}   (SIGKILL in window {name}, after {skip} openings)\n")
+            stream.flush()
+            process = subprocess.Popen(current, stdout=stream, stderr=stream, env=ENVIRONMENT, start_new_session=True)
+            start, seen, last, hit = time.monotonic(), 0, None, None
+            while process.poll() is None and time.monotonic() - start < timeout:
+                state = is_open()
+                key = state.split()[0] if state else None
+                if key is not None and key != last:  # a new opening: another episode, checkpoint or record
+                    seen += 1
+                    if seen > skip:
+                        os.killpg(process.pid, signal.SIGSTOP)
+                        hit = {"window": name, "detected": state, "inside_at_kill": is_open() is not None,
+                               "after_s": round(time.monotonic() - start, 2)}  # fmt: skip
+                        break
+                last = key
+                time.sleep(POLL_S)
+            if hit is None:
+                stream.write("(finished, or timed out, before the window opened)\n")
+                if process.poll() is None:
+                    os.killpg(process.pid, signal.SIGKILL)
+                    process.wait()
+                current = resume
+                continue
+            if parent_only:
+                os.kill(process.pid, signal.SIGKILL)
+                os.killpg(process.pid, signal.SIGCONT)
+                process.wait()
+                if not _wait_for_group(process.pid, 60):
+                    orphans += 1
+                    os.killpg(process.pid, signal.SIGKILL)
+            else:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
+                _wait_for_group(process.pid, 10)
+            stream.write(f"(killed: {json.dumps(hit)})\n")
+            kills += 1
+            aimed.append(hit)
+            snapshots.append(after_kill())
+        current = resume
+    code, _ = run(resume, log)
+    return {"kills": kills, "resumes_completed": kills if code == 0 else 0, "orphan_workers": orphans,
+            "exit_code": code, "aimed": aimed, "snapshots": snapshots}  # fmt: skip
+
+
+def collect_windows(root: Path, kills: int) -> list:
+    """Alternately: an episode being saved (its PNGs on disk) and the newest data file not sealed."""
+
+    def saving() -> str | None:
+        images = root / "images"
+        try:
+            count = sum(1 for _ in images.rglob("*.png")) if images.is_dir() else 0
+        except OSError:  # the folder is being removed
+            return None
+        return "PNGs under images/" if count else None
+
+    def unsealed() -> str | None:
+        files = sorted((root / "data").glob("chunk-*/file-*.parquet"))
+        if not files:
+            return None
+        newest = files[-1]
+        try:
+            with newest.open("rb") as stream:
+                stream.seek(-4, os.SEEK_END)
+                footer = stream.read(4) == b"PAR1"
+        except OSError:  # empty or just created
+            footer = False
+        episodes = root / "meta" / "episodes" / newest.parent.name / newest.name
+        if footer and episodes.is_file():
+            return None
+        return f"{newest.relative_to(root)} {'sealed' if footer else 'without footer'}, metadata {'present' if episodes.is_file() else 'missing'}"
+
+    return [(("episode saved", saving), ("data file unsealed", unsealed))[index % 2] for index in range(kills)]
+
+
+def checkpoint_window(run_folder: Path):
+    def partial() -> str | None:
+        found = sorted(path.name for path in (run_folder / "checkpoints").glob(".step-*.partial"))
+        return found[-1] if found else None
+
+    return ("checkpoint being written", partial)
+
+
+def append_window(output: Path):
+    def appended() -> str | None:
+        sizes = [path.stat().st_size for path in [output / "episodes.jsonl", *(output / ".workers").glob("*.jsonl")]
+                 if path.is_file()]  # fmt: skip
+        return f"{sum(sizes)} bytes of records" if sum(sizes) else None
+
+    return ("trial record appended", appended)
 
 
 def run_killed(command, resume, kills_wanted, wall, rng, done, log, after_kill, output, parent_only=False) -> dict:
@@ -160,17 +276,18 @@ def check_collect(folder: Path, kills: int, rng: random.Random, log: Path) -> di
     reference, killed = folder / "collect-reference", folder / "collect-killed"
     code, wall = run(clipft("collect", *COLLECT, "--output", str(reference)), log)
     assert code == 0, f"reference collection failed (see {log})"
-    outcome = run_killed(
-        clipft("collect", *COLLECT, "--output", str(killed)),
-        clipft("collect", *COLLECT, "--output", str(killed), "--resume"),
-        kills,
-        wall,
-        rng,
-        lambda: len(saved_rows(killed / TASK)) / 300,
-        log,
-        lambda: saved_rows(killed / TASK),
-        killed,
-    )
+    command = clipft("collect", *COLLECT, "--output", str(killed))
+    resume = clipft("collect", *COLLECT, "--output", str(killed), "--resume")
+    if AIM == "window":
+        windows = collect_windows(killed / TASK, kills)
+        outcome = run_killed_in_windows(
+            command, resume, windows, rng, log, lambda: saved_rows(killed / TASK), 10 * wall
+        )
+    else:
+        outcome = run_killed(
+            command, resume, kills, wall, rng, lambda: len(saved_rows(killed / TASK)) / 300, log,
+            lambda: saved_rows(killed / TASK), killed,
+        )  # fmt: skip
     expected = dataset_rows(reference / TASK)
     got = dataset_rows(killed / TASK) if plain_lerobot_frames(killed / TASK) >= 0 else []
     final = set(got)
@@ -246,17 +363,17 @@ def check_train(folder: Path, kills: int, rng: random.Random, log: Path) -> dict
     reference, killed = folder / "train-reference", folder / "train-killed"
     code, wall = run(clipft(*arguments, "--output", str(reference)), log)
     assert code == 0, f"reference training failed (see {log})"
-    outcome = run_killed(
-        clipft(*arguments, "--output", str(killed)),
-        clipft(*arguments, "--output", str(killed), "--resume"),
-        kills,
-        wall,
-        rng,
-        lambda: max(_checkpoint_steps(killed), default=0) / 40,
-        log,
-        lambda: {"checkpoints": _checkpoint_steps(killed), "logged_step": _logged_steps(killed)},
-        killed,
-    )
+    command = clipft(*arguments, "--output", str(killed))
+    resume = clipft(*arguments, "--output", str(killed), "--resume")
+    state = lambda: {"checkpoints": _checkpoint_steps(killed), "logged_step": _logged_steps(killed)}  # noqa: E731
+    if AIM == "window":
+        windows = [checkpoint_window(killed)] * kills
+        outcome = run_killed_in_windows(command, resume, windows, rng, log, state, 10 * wall)
+    else:
+        outcome = run_killed(
+            command, resume, kills, wall, rng, lambda: max(_checkpoint_steps(killed), default=0) / 40, log, state,
+            killed,
+        )  # fmt: skip
     snapshots = outcome.pop("snapshots")
     # a checkpoint is lost when the newest complete one is older than the one a kill may cut short
     lost = sum(
@@ -326,18 +443,19 @@ def check_eval(folder: Path, kills: int, rng: random.Random, log: Path, workers:
     arguments = ["eval", str(suite), "--workers", str(workers)]
     code, wall = run(clipft(*arguments, "--output", str(reference)), log)
     assert code == 0, f"reference evaluation failed (see {log})"
-    outcome = run_killed(
-        clipft(*arguments, "--output", str(killed)),
-        clipft(*arguments, "--output", str(killed), "--resume"),
-        kills,
-        wall,
-        rng,
-        lambda: len(_canonical(_records(killed))) / 16,
-        log,
-        lambda: _canonical(_records(killed)),
-        killed,
-        parent_only=workers > 1,
-    )
+    command = clipft(*arguments, "--output", str(killed))
+    resume = clipft(*arguments, "--output", str(killed), "--resume")
+    recorded = lambda: _canonical(_records(killed))  # noqa: E731
+    if AIM == "window":
+        windows = [append_window(killed)] * kills
+        outcome = run_killed_in_windows(
+            command, resume, windows, rng, log, recorded, 10 * wall, parent_only=workers > 1
+        )
+    else:
+        outcome = run_killed(
+            command, resume, kills, wall, rng, lambda: len(recorded()) / 16, log, recorded, killed,
+            parent_only=workers > 1,
+        )  # fmt: skip
     snapshots = outcome.pop("snapshots")
     expected = _canonical(_records(reference))
     got_lines = _records(killed)
@@ -363,7 +481,13 @@ def main(argv: list[str] | None = None) -> int:
         "--only", choices=["collect", "collect-workers", "train", "eval", "eval-workers"], action="append"
     )
     parser.add_argument("--keep", type=Path, default=None, help="work in this folder and keep it")
+    parser.add_argument(
+        "--aim", choices=["random", "window"], default="random",
+        help="kill at random moments, or aimed at episode saves, checkpoint writes and record appends",
+    )  # fmt: skip
     args = parser.parse_args(argv)
+    global AIM
+    AIM = args.aim
     sys.path.insert(0, ENVIRONMENT["PYTHONPATH"])
     rng = random.Random(args.seed)
     folder = args.keep or Path(tempfile.mkdtemp(prefix="clipft-faults-"))
