@@ -78,12 +78,14 @@ POLL_S = 0.002
 """How often a window is polled for (a checkpoint write or an episode's sealing takes tens of ms)."""
 
 
-def run_killed_in_windows(command, resume, windows, rng, log, after_kill, timeout, parent_only=False) -> dict:
+def run_killed_in_windows(
+    command, resume, windows, rng, log, after_kill, timeout, left_by_kill, parent_only=False
+) -> dict:
     """Start ``command``; for each ``(name, is_open)`` of ``windows`` wait until ``is_open()`` returns a
     description whose first word is new (letting 0-2 openings pass, so the kills fall on different episodes or checkpoints),
     SIGSTOP the process group, check ``is_open()`` again (the kill then lands provably inside the
-    window), SIGKILL it (the parent alone with ``parent_only``), call ``after_kill()`` and restart
-    with ``resume``; then let the last resume finish."""
+    window), SIGKILL it (the parent alone with ``parent_only``), note ``left_by_kill()`` (what the kill
+    left), call ``after_kill()`` and restart with ``resume``; then let the last resume finish."""
     kills, orphans, snapshots, aimed = 0, 0, [], []
     current = command
     for name, is_open in windows:
@@ -123,6 +125,7 @@ def run_killed_in_windows(command, resume, windows, rng, log, after_kill, timeou
                 os.killpg(process.pid, signal.SIGKILL)
                 process.wait()
                 _wait_for_group(process.pid, 10)
+            hit["damage"] = left_by_kill()
             stream.write(f"(killed: {json.dumps(hit)})\n")
             kills += 1
             aimed.append(hit)
@@ -135,6 +138,7 @@ def run_killed_in_windows(command, resume, windows, rng, log, after_kill, timeou
 
 def collect_windows(root: Path, kills: int) -> list:
     """Alternately: an episode being saved (its PNGs on disk) and the newest data file not sealed."""
+    import pyarrow.parquet as parquet
 
     def saving() -> str | None:
         images = root / "images"
@@ -149,11 +153,10 @@ def collect_windows(root: Path, kills: int) -> list:
         if not files:
             return None
         newest = files[-1]
-        try:
-            with newest.open("rb") as stream:
-                stream.seek(-4, os.SEEK_END)
-                footer = stream.read(4) == b"PAR1"
-        except OSError:  # empty or just created
+        try:  # a file just opened holds only the 4-byte header "PAR1": read the footer itself
+            parquet.read_metadata(newest)
+            footer = True
+        except Exception:
             footer = False
         episodes = root / "meta" / "episodes" / newest.parent.name / newest.name
         if footer and episodes.is_file():
@@ -161,6 +164,24 @@ def collect_windows(root: Path, kills: int) -> list:
         return f"{newest.relative_to(root)} {'sealed' if footer else 'without footer'}, metadata {'present' if episodes.is_file() else 'missing'}"
 
     return [(("episode saved", saving), ("data file unsealed", unsealed))[index % 2] for index in range(kills)]
+
+
+def damage(root: Path) -> list[str]:
+    """What a kill left in a dataset: the problems ``clipft repair --check`` lists."""
+    from clipft.collect.integrity import inspect_dataset
+
+    return inspect_dataset(root).problems if (root / "meta").exists() else ["no dataset yet"]
+
+
+def partials(run_folder: Path) -> list[str]:
+    """Checkpoints a kill left half-written."""
+    return sorted(path.name for path in (run_folder / "checkpoints").glob(".step-*.partial"))
+
+
+def torn_lines(output: Path) -> int:
+    """Record files a kill left ending in a cut line."""
+    paths = [output / "episodes.jsonl", *(output / ".workers").glob("*.jsonl")]
+    return sum(1 for path in paths if path.is_file() and path.read_bytes()[-1:] not in (b"", b"\n"))
 
 
 def checkpoint_window(run_folder: Path):
@@ -281,7 +302,14 @@ def check_collect(folder: Path, kills: int, rng: random.Random, log: Path) -> di
     if AIM == "window":
         windows = collect_windows(killed / TASK, kills)
         outcome = run_killed_in_windows(
-            command, resume, windows, rng, log, lambda: saved_rows(killed / TASK), 10 * wall
+            command,
+            resume,
+            windows,
+            rng,
+            log,
+            lambda: saved_rows(killed / TASK),
+            10 * wall,
+            lambda: damage(killed / TASK),
         )
     else:
         outcome = run_killed(
@@ -368,7 +396,7 @@ def check_train(folder: Path, kills: int, rng: random.Random, log: Path) -> dict
     state = lambda: {"checkpoints": _checkpoint_steps(killed), "logged_step": _logged_steps(killed)}  # noqa: E731
     if AIM == "window":
         windows = [checkpoint_window(killed)] * kills
-        outcome = run_killed_in_windows(command, resume, windows, rng, log, state, 10 * wall)
+        outcome = run_killed_in_windows(command, resume, windows, rng, log, state, 10 * wall, lambda: partials(killed))
     else:
         outcome = run_killed(
             command, resume, kills, wall, rng, lambda: max(_checkpoint_steps(killed), default=0) / 40, log, state,
@@ -449,7 +477,7 @@ def check_eval(folder: Path, kills: int, rng: random.Random, log: Path, workers:
     if AIM == "window":
         windows = [append_window(killed)] * kills
         outcome = run_killed_in_windows(
-            command, resume, windows, rng, log, recorded, 10 * wall, parent_only=workers > 1
+            command, resume, windows, rng, log, recorded, 10 * wall, lambda: torn_lines(killed), parent_only=workers > 1
         )
     else:
         outcome = run_killed(

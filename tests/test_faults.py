@@ -275,3 +275,36 @@ def test_a_dataset_killed_before_its_first_episode_is_collected_from_the_start(t
     assert "no saved episode" in inspection.message()
     repair_for_resume(root)
     assert not root.exists()
+
+
+def test_the_fault_injection_windows_open_only_while_a_kill_can_do_damage(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "fault_injection.py"
+    spec = importlib.util.spec_from_file_location("fault_injection", script)
+    faults = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(faults)
+
+    root = build(tmp_path / "ds")
+    (saving, is_saving), (unsealed, is_unsealed) = faults.collect_windows(root, 2)
+    assert (saving, unsealed) == ("episode saved", "data file unsealed")
+    assert is_saving() is None and is_unsealed() is None  # every episode sealed
+    opened = root / "data" / "chunk-000" / "file-004.parquet"
+    opened.write_bytes(b"PAR1")  # what ParquetWriter leaves before the footer: the header alone
+    assert is_unsealed() == "data/chunk-000/file-004.parquet without footer, metadata missing"
+    opened.unlink()
+    (root / "meta" / "episodes" / "chunk-000" / "file-003.parquet").unlink()
+    assert is_unsealed() == "data/chunk-000/file-003.parquet sealed, metadata missing"
+    (root / "images" / "observation.image" / "episode-000004").mkdir(parents=True)
+    assert is_saving() is None
+    (root / "images" / "observation.image" / "episode-000004" / "frame-000000.png").write_bytes(b"x")
+    assert is_saving() == "PNGs under images/"
+
+    run = tmp_path / "run"
+    _, is_writing = faults.checkpoint_window(run)
+    assert is_writing() is None
+    (run / "checkpoints" / "step-5").mkdir(parents=True)
+    assert is_writing() is None
+    (run / "checkpoints" / ".step-10.partial").mkdir()
+    assert is_writing() == ".step-10.partial" and faults.partials(run) == [".step-10.partial"]
