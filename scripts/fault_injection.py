@@ -78,6 +78,11 @@ POLL_S = 0.002
 """How often a window is polled for (a checkpoint write or an episode's sealing takes tens of ms)."""
 
 
+def _key(state: str | None) -> str | None:
+    """A window's opening is told by the first word of its description (a file, a size)."""
+    return state.split()[0] if state else None
+
+
 def run_killed_in_windows(
     command, resume, windows, rng, log, after_kill, timeout, left_by_kill, parent_only=False
 ) -> dict:
@@ -94,10 +99,11 @@ def run_killed_in_windows(
             stream.write(f"\n$ {' '.join(current)}   (SIGKILL in window {name}, after {skip} openings)\n")
             stream.flush()
             process = subprocess.Popen(current, stdout=stream, stderr=stream, env=ENVIRONMENT, start_new_session=True)
-            start, seen, last, hit = time.monotonic(), 0, None, None
+            start, seen, hit = time.monotonic(), 0, None
+            last = _key(is_open())  # what the last kill left (an old record, a stale partial) is no opening
             while process.poll() is None and time.monotonic() - start < timeout:
                 state = is_open()
-                key = state.split()[0] if state else None
+                key = _key(state)
                 if key is not None and key != last:  # a new opening: another episode, checkpoint or record
                     seen += 1
                     if seen > skip:
