@@ -38,9 +38,11 @@ test: install
 test-fast: install
 	$(PY) -m pytest -q -m "not metaworld"
 
-# kill -9 collect, train and eval at random moments, resume, compare with uninterrupted runs (~10 min)
+# kill -9 collect, train and eval at random moments, then aimed at episode saves, checkpoint writes
+# and record appends; resume, compare with uninterrupted runs (~25 min)
 faults: install
 	$(PY) scripts/fault_injection.py --kills 3
+	$(PY) scripts/fault_injection.py --aim window --only collect --only train --only eval --kills 3
 
 bench: install
 	$(VENV)/bin/clipft bench collect
