@@ -1,0 +1,140 @@
+"""``clipft bench collect``: collection speed beside its render-only and physics-only bounds."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from clipft.bench.common import RateProbe, in_one_core
+
+
+def measure_render_and_physics(task_name: str, image_size: int, frames: int = 300, steps: int = 3000) -> dict:
+    """Render-only frames/s and physics-only env.step/s of one scene, in this process."""
+    from clipft.sim.metaworld_scene import MetaWorldScene, Variation
+    from clipft.tasks import resolve_tasks
+
+    task = resolve_tasks(task_name)[0]
+    scene = MetaWorldScene(task, image_size=image_size, max_steps=steps + 10)
+    scene.reset(Variation(seed=0, index=0))
+    scene.render()  # warm-up: first frame allocates buffers
+    start = time.perf_counter()
+    for _ in range(frames):
+        scene.render()
+    render_rate = frames / (time.perf_counter() - start)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps, 4)).astype(np.float32)
+    start = time.perf_counter()
+    for action in actions:
+        scene.env.step(action)
+    physics_rate = steps / (time.perf_counter() - start)
+    scene.close()
+    return {"render_only_frames_per_s": render_rate, "physics_only_steps_per_s": physics_rate}
+
+
+def measure_collect(
+    task_name: str, image_size: int, samples: int, workers: int, folder: Path, episode_steps: int = 400
+) -> dict:
+    """End-to-end collection into a fresh dataset: wall and steady-state samples/s."""
+    from clipft.collect.collector import collect
+    from clipft.collect.config import CollectConfig
+
+    output = folder / f"collect-w{workers}-s{episode_steps}"
+    probe = RateProbe()
+    cfg = CollectConfig(
+        task=task_name,
+        samples=samples,
+        output=str(output),
+        image_size=image_size,
+        workers=workers,
+        episode_steps=episode_steps,
+    )
+    start = time.perf_counter()
+    results = collect(cfg, progress_factory=probe)
+    wall = time.perf_counter() - start
+    written = sum(result.samples for result in results)
+    shutil.rmtree(output, ignore_errors=True)
+    return {
+        "samples": written,
+        "wall_s": wall,
+        "wall_samples_per_s": written / wall,
+        "steady_samples_per_s": probe.steady_rate(),
+    }
+
+
+def bench_collect_main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="clipft bench collect", description=__doc__)
+    parser.add_argument("--task", default="drawer-open", help="task to collect (default drawer-open)")
+    parser.add_argument("--samples", type=int, default=1500, help="samples per end-to-end measurement")
+    parser.add_argument("--image-size", type=int, default=224)
+    parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+
+    figures: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory(prefix="clipft-bench-") as folder:
+        figures["one_core"] = {
+            **in_one_core(measure_render_and_physics, args.task, args.image_size),
+            **in_one_core(measure_collect, args.task, args.image_size, args.samples, 1, Path(folder)),
+            "long_rollouts": in_one_core(
+                measure_collect, args.task, args.image_size, args.samples, 1, Path(folder), 1000
+            ),
+        }
+        figures["machine"] = {
+            **measure_render_and_physics(args.task, args.image_size),
+            "workers_1": measure_collect(args.task, args.image_size, args.samples, 1, Path(folder)),
+            "workers_2": measure_collect(args.task, args.image_size, args.samples, 2, Path(folder)),
+        }
+    one, machine = figures["one_core"], figures["machine"]
+    ratios = {
+        "one_core_end_to_end_over_render_only": one["steady_samples_per_s"] / one["render_only_frames_per_s"],
+        "one_core_long_rollouts_over_render_only": one["long_rollouts"]["steady_samples_per_s"]
+        / one["render_only_frames_per_s"],
+        "one_worker_end_to_end_over_render_only": machine["workers_1"]["steady_samples_per_s"]
+        / machine["render_only_frames_per_s"],
+        "workers_2_over_workers_1": machine["workers_2"]["steady_samples_per_s"]
+        / machine["workers_1"]["steady_samples_per_s"],
+        "workers_2_over_workers_1_wall": machine["workers_2"]["wall_samples_per_s"]
+        / machine["workers_1"]["wall_samples_per_s"],
+        "workers_2_over_one_core": machine["workers_2"]["steady_samples_per_s"] / one["steady_samples_per_s"],
+    }
+    figures["ratios"] = ratios
+    figures["settings"] = {
+        "task": args.task,
+        "samples": args.samples,
+        "image_size": args.image_size,
+        "cpus": os.cpu_count(),
+    }
+
+    print(
+        f"clipft bench collect: task {args.task}, {args.image_size}x{args.image_size}, {args.samples} samples per run, {os.cpu_count()} CPUs"
+    )
+    print("pinned to one core (one process):")
+    print(f"  render only          {one['render_only_frames_per_s']:8.1f} frames/s")
+    print(f"  physics only         {one['physics_only_steps_per_s']:8.1f} env steps/s")
+    print(
+        f"  collect end to end   {one['steady_samples_per_s']:8.1f} samples/s steady ({one['wall_samples_per_s']:.1f} incl. start-up)"
+    )
+    long = one["long_rollouts"]
+    print(
+        f"  ... --episode-steps 1000 {long['steady_samples_per_s']:4.1f} samples/s steady ({long['wall_samples_per_s']:.1f} incl. start-up)"
+    )
+    print("whole machine:")
+    print(f"  render only          {machine['render_only_frames_per_s']:8.1f} frames/s")
+    print(f"  physics only         {machine['physics_only_steps_per_s']:8.1f} env steps/s")
+    for workers in (1, 2):
+        run = machine[f"workers_{workers}"]
+        print(
+            f"  collect --workers {workers}   {run['steady_samples_per_s']:8.1f} samples/s steady ({run['wall_samples_per_s']:.1f} incl. start-up, {run['wall_s']:.1f} s)"
+        )
+    print("ratios (targets: end to end >= 0.6 x render only; --workers 2 >= 1.6 x one worker):")
+    for name, value in ratios.items():
+        print(f"  {name:42s} {value:5.2f}")
+    if args.json:
+        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    return 0

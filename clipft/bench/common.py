@@ -1,0 +1,45 @@
+"""What the benchmarks share: a progress stand-in that times saved samples, and a one-core child process."""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+
+
+@dataclass
+class RateProbe:
+    """A tqdm stand-in that records when samples were saved (for the steady-state rate)."""
+
+    total: int = 0
+    times: list[float] = field(default_factory=list)
+    counts: list[int] = field(default_factory=list)
+
+    def __call__(self, **kwargs) -> RateProbe:
+        self.total = kwargs.get("total", 0)
+        return self
+
+    def update(self, count: int) -> None:
+        self.times.append(time.perf_counter())
+        self.counts.append(count)
+
+    def set_postfix_str(self, text: str) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def steady_rate(self) -> float:
+        """Samples/s from the first saved rollout to the last (excludes process start-up)."""
+        if len(self.times) < 2:
+            return float("nan")
+        return sum(self.counts[1:]) / (self.times[-1] - self.times[0])
+
+
+def in_one_core(function, *args) -> dict:
+    """Run ``function(*args)`` in a child process pinned to one CPU and return its result."""
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(1, initializer=os.sched_setaffinity, initargs=(0, {0})) as pool:
+        return pool.apply(function, args)

@@ -1,0 +1,135 @@
+"""``clipft bench eval``: closed-loop control steps/s beside render + physics and the encoder alone."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def measure_eval(
+    architecture: str, task_name: str, trials: int, steps: int, image_size: int = 224, substeps: int = 8
+) -> dict:
+    """Closed-loop control steps/s with a CLIP scorer beside its two bounds, in one process.
+
+    Render + physics only: the same K lockstep scenes stepped with random commands and rendered
+    every step, no scoring. Encoder only: the model's batched image forward on a fixed,
+    preprocessed batch of K images (one image per trial per control step). Full: ``run_trials``
+    with the CLIP scorer (render, preprocess, one batched forward, controller, physics).
+    The Goal oracle's rate (no rendering) is measured too.
+    """
+    import torch
+
+    from clipft.control.clip_scorer import ClipScorer, preprocess_images
+    from clipft.control.closed_loop import GoalScorer, run_trials
+    from clipft.control.controller import ControllerConfig
+    from clipft.control.sim_world import SimWorld
+    from clipft.models import ModelConfig, load_model
+    from clipft.sim.metaworld_scene import Variation
+    from clipft.tasks import resolve_tasks
+    from clipft.train.trainer import normalise_images
+
+    task = resolve_tasks(task_name)[0]
+    variations = [Variation.for_episode(0, trial) for trial in range(trials)]
+    rng = np.random.default_rng(0)
+    torch.manual_seed(0)
+    model_config = ModelConfig(architecture=architecture)
+    scorer = ClipScorer(model_config, task.t1, task.t2, loaded=load_model(model_config))
+
+    world = SimWorld(task, trials, image_size=image_size, render=True, steps=steps + 10, substeps=substeps)
+    observation = world.reset(variations)
+    start = time.perf_counter()
+    for _ in range(steps):
+        world.act(rng.uniform(-0.2, 0.2, (trials, 3)))
+        world.observe()
+    render_physics = trials * steps / (time.perf_counter() - start)
+    batch = normalise_images(
+        preprocess_images(observation.images, scorer.image_size, scorer.crop), scorer.mean, scorer.std
+    )
+    with torch.no_grad():
+        scorer.model.encode_image(batch)  # warm-up
+        start = time.perf_counter()
+        for _ in range(steps):
+            scorer.model.encode_image(batch)
+    encoder_only = trials * steps / (time.perf_counter() - start)
+    start = time.perf_counter()
+    run_trials(world, scorer, variations, steps, task.success_distance, ControllerConfig(), rng)
+    full = trials * steps / (time.perf_counter() - start)
+    world.close()
+
+    goal_world = SimWorld(task, trials, render=False, steps=10 * steps + 10, substeps=substeps)
+    start = time.perf_counter()
+    run_trials(goal_world, GoalScorer(), variations, 10 * steps, task.success_distance, ControllerConfig(), rng)
+    goal = trials * 10 * steps / (time.perf_counter() - start)
+    goal_world.close()
+    return {
+        "architecture": architecture,
+        "trials_in_lockstep": trials,
+        "substeps": substeps,
+        "render_physics_steps_per_s": render_physics,
+        "encoder_only_images_per_s": encoder_only,
+        "control_steps_per_s": full,
+        "goal_oracle_steps_per_s": goal,
+    }
+
+
+def protocol_control_steps(trials: int = 100) -> int:
+    """Control steps of the paper's protocol for one scorer: 6 tasks x trials x the task's episode length."""
+    from clipft.tasks import resolve_tasks
+
+    return trials * sum(task.episode_steps for task in resolve_tasks("all"))
+
+
+def bench_eval_main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="clipft bench eval", description=measure_eval.__doc__)
+    parser.add_argument(
+        "--architectures", default="clipft-tiny-p16-112,ViT-B-32", help="comma list of open_clip architectures"
+    )
+    parser.add_argument("--task", default="drawer-open")
+    parser.add_argument("--trials", type=int, default=10, help="trials in lockstep (eval's --lockstep)")
+    parser.add_argument(
+        "--steps", type=int, default=0, help="timed control steps per measurement (0: 60 for tiny models, 10 otherwise)"
+    )
+    parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
+    parser.add_argument("--substeps", type=int, default=8, help="MetaWorld steps per control step (eval's default 8)")
+    parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    import torch
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    total = protocol_control_steps()
+    print(
+        f"clipft bench eval: {args.task}, {args.trials} trials in lockstep, 224x224 camera, {args.substeps} substeps, "
+        f"{torch.get_num_threads()} torch threads, {os.cpu_count()} CPUs"
+    )
+    results = []
+    for architecture in args.architectures.split(","):
+        steps = args.steps or (60 if architecture.startswith("clipft-tiny") else 10)
+        result = measure_eval(architecture, args.task, args.trials, steps, substeps=args.substeps)
+        result["over_render_physics"] = result["control_steps_per_s"] / result["render_physics_steps_per_s"]
+        result["over_encoder_only"] = result["control_steps_per_s"] / result["encoder_only_images_per_s"]
+        result["protocol_hours_one_process"] = total / result["control_steps_per_s"] / 3600
+        results.append(result)
+        print(
+            f"  {architecture:22s} render+physics {result['render_physics_steps_per_s']:7.1f} steps/s   "
+            f"encoder only {result['encoder_only_images_per_s']:7.1f} images/s   "
+            f"closed loop {result['control_steps_per_s']:7.1f} steps/s"
+        )
+        print(
+            f"  {'':22s} ratio to render+physics {result['over_render_physics']:.2f} (tiny target >= 0.7), "
+            f"to encoder only {result['over_encoder_only']:.2f} (ViT-B-32 target >= 0.8)"
+        )
+        print(
+            f"  {'':22s} paper protocol (6 tasks x 100 trials = {total:,} control steps) at this rate: "
+            f"{result['protocol_hours_one_process']:.2f} h"
+        )
+    goal_rate = results[0]["goal_oracle_steps_per_s"]
+    print(f"  Goal oracle (no rendering) {goal_rate:7.1f} steps/s: paper protocol {total / goal_rate / 60:.1f} min")
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
+    return 0

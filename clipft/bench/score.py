@@ -1,0 +1,134 @@
+"""``clipft bench score``: scoring frames/s beside the encoder-only rate of the same model."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from clipft.bench.common import RateProbe
+
+
+def synthetic_episode(frames: int, size: int = 224, seed: int = 0) -> np.ndarray:
+    """(frames, size, size, 3) uint8 camera-like frames: a bright square sliding over a smooth background."""
+    rng = np.random.default_rng(seed)
+    ramp = np.linspace(40, 200, size)
+    background = np.empty((size, size, 3))
+    background[..., 0], background[..., 1], background[..., 2] = ramp[None, :], ramp[:, None], 90
+    episode = np.repeat(background.astype(np.uint8)[None], frames, axis=0)
+    side = size // 6
+    for index in range(frames):
+        left = int((size - side) * index / max(frames - 1, 1))
+        episode[index, size // 3 : size // 3 + side, left : left + side] = rng.integers(180, 255, 3)
+    return episode
+
+
+def measure_score(architecture: str, frames: int, batch_size: int = 64, image_size: int = 224) -> dict:
+    """Scoring speed (frames/s) beside the encoder-only rate of the same model, in one process.
+
+    Encoder only: the model's batched image forward on preprocessed, normalised inputs of
+    ``batch_size`` frames. Scoring: ``ProgressModel.score_episode`` on camera frames in memory
+    (crop and bicubic resize, normalisation, forward, R1 - R2 and progress). Command:
+    ``clipft score`` of the same frames as a folder of PNGs (reading and decoding, scoring,
+    writing scores.csv, summary.json and one plot).
+    """
+    import torch
+
+    from clipft.control.clip_scorer import preprocess_images
+    from clipft.models import ModelConfig
+    from clipft.score import ProgressModel
+    from clipft.score.command import score
+    from clipft.score.config import ScoreConfig
+    from clipft.tasks import TASKS
+    from clipft.train.trainer import normalise_images
+
+    task = TASKS["drawer-open"]
+    torch.manual_seed(0)
+    model_config = ModelConfig(architecture=architecture)
+    model = ProgressModel(model_config, task.t1, task.t2, batch_size=batch_size)
+    episode = synthetic_episode(frames, image_size)
+    scorer = model.scorer
+    batches = [
+        normalise_images(
+            preprocess_images(episode[start : start + batch_size], scorer.image_size, scorer.crop),
+            scorer.mean,
+            scorer.std,
+        )
+        for start in range(0, frames, batch_size)
+    ]
+    with torch.no_grad():
+        scorer.model.encode_image(batches[0])  # warm-up
+        start = time.perf_counter()
+        for batch in batches:
+            scorer.model.encode_image(batch)
+    encoder_only = frames / (time.perf_counter() - start)
+    start = time.perf_counter()
+    model.score_episode(episode)
+    scoring = frames / (time.perf_counter() - start)
+
+    from PIL import Image
+
+    folder = Path(tempfile.mkdtemp(prefix="clipft-bench-score-"))
+    try:
+        for index, frame in enumerate(episode):
+            Image.fromarray(frame).save(folder / f"{index:05d}.png")
+        cfg = ScoreConfig(
+            source=str(folder),
+            model=model_config,
+            task=task.name,
+            output=str(folder / "out"),
+            batch_size=batch_size,
+            plots=1,
+            threads=torch.get_num_threads(),
+        )
+        start = time.perf_counter()
+        score(cfg, progress_factory=RateProbe())
+        command = frames / (time.perf_counter() - start)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    return {
+        "architecture": architecture,
+        "frames": frames,
+        "batch_size": batch_size,
+        "camera_size": image_size,
+        "encoder_only_images_per_s": encoder_only,
+        "scoring_frames_per_s": scoring,
+        "over_encoder_only": scoring / encoder_only,
+        "command_frames_per_s": command,
+    }
+
+
+def bench_score_main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="clipft bench score", description=measure_score.__doc__)
+    parser.add_argument("--architectures", default="clipft-tiny-p16-112,ViT-B-32", help="comma list of architectures")
+    parser.add_argument("--frames", type=int, default=0, help="frames scored (0: 512 for tiny models, 64 otherwise)")
+    parser.add_argument("--batch-size", type=int, default=64, help="frames per model forward")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads")
+    parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
+    args = parser.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(args.threads)
+    print(
+        f"clipft bench score: 224x224 camera frames, batches of {args.batch_size}, "
+        f"{torch.get_num_threads()} torch threads, {os.cpu_count()} CPUs"
+    )
+    results = []
+    for architecture in args.architectures.split(","):
+        frames = args.frames or (512 if architecture.startswith("clipft-tiny") else 64)
+        result = measure_score(architecture, frames, args.batch_size)
+        results.append(result)
+        print(
+            f"  {architecture:22s} encoder only {result['encoder_only_images_per_s']:7.1f} images/s   "
+            f"scoring {result['scoring_frames_per_s']:7.1f} frames/s ({result['over_encoder_only']:.2f} x, target >= 0.8)   "
+            f"clipft score of PNG files {result['command_frames_per_s']:7.1f} frames/s"
+        )
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
+    return 0
