@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clipft.sim.metaworld_scene import Variation
-from clipft.sim.scenes import make_scene
+from clipft.sim.metaworld_scene import ImageView, Variation
+from clipft.sim.scenes import make_scene, supports_view
 from clipft.tasks import TaskSpec
 
 
@@ -40,6 +40,21 @@ class WorldObservation:
     """(K,) handle-to-target distance along the handle's motion."""
     metaworld_success: np.ndarray
     """(K,) MetaWorld's own info['success']."""
+    image_view: ImageView | None = None
+    """What ``images`` show: None, the whole camera images; else a model's view of them (its crop,
+    rendered at its input size), which that model takes as they are."""
+
+
+def model_view(scorer, camera_size: int) -> ImageView | None:
+    """The view of a ``camera_size`` camera image that an image scorer's model sees (its crop
+    and input size), or None where it sees the whole image at the camera's size (nothing to save)
+    or the scorer takes no images."""
+    if not getattr(scorer, "needs_images", False) or not hasattr(scorer, "image_size"):
+        return None
+    crop = tuple(getattr(scorer, "crop", None) or ())
+    if not crop and scorer.image_size == camera_size:
+        return None
+    return ImageView(camera_size=camera_size, crop=crop, size=scorer.image_size)
 
 
 class SimWorld:
@@ -54,16 +69,30 @@ class SimWorld:
         render: bool = True,
         steps: int | None = None,
         substeps: int = 1,
+        view: ImageView | None = None,
     ):
         """``steps``: control steps per episode (default the task's); ``substeps``: MetaWorld steps
-        per control step, the command held over them (8: the paper's 0.1 s control step)."""
+        per control step, the command held over them (8: the paper's 0.1 s control step).
+
+        ``view`` (the fast path, ``model_view(scorer, image_size)``): render only what the scorer's
+        model sees, its crop of the ``image_size`` camera image straight at its input size; the
+        observations say so (``image_view``). Tasks whose scenes cannot (``supports_view``) render
+        the whole camera image, as without it."""
         if substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {substeps}")
         self.task = task
         self.render = render
         self.substeps = substeps
+        self.view = view if view is not None and supports_view(task) else None
+        self._image_side = self.view.size if self.view is not None else image_size
         self.scenes = [
-            make_scene(task, camera=camera, image_size=image_size, max_steps=(steps or task.episode_steps) * substeps)
+            make_scene(
+                task,
+                camera=camera,
+                image_size=image_size,
+                max_steps=(steps or task.episode_steps) * substeps,
+                view=self.view,
+            )
             for _ in range(trials)
         ]
         self._observations = [None] * trials
@@ -99,11 +128,18 @@ class SimWorld:
                 ]
             ),
             metaworld_success=self._success.copy(),
+            image_view=self.view if self.render else None,
         )
 
     def _render_all(self) -> np.ndarray:
-        self._images = np.stack([scene.render() for scene in self.scenes])
-        return self._images
+        if self.view is None:
+            self._images = np.stack([scene.render() for scene in self.scenes])
+            return self._images
+        images = np.empty((len(self.scenes), self._image_side, self._image_side, 3), dtype=np.uint8)
+        for scene, row in zip(self.scenes, images, strict=True):
+            scene.render(out=row)
+        self._images = images
+        return images
 
     def snapshot(self, row: int) -> np.ndarray:
         """The current camera image of one trial (the scored image when the world renders)."""

@@ -78,6 +78,49 @@ class Observation:
 
 
 @dataclass(frozen=True)
+class ImageView:
+    """What a model sees of the camera image: ``crop`` (x0, y0, x1, y1 in pixels of the
+    ``camera_size`` x ``camera_size`` image; empty: all of it) resized to ``size`` x ``size``.
+
+    A scene given a view renders exactly that region straight at ``size`` (the camera's frustum
+    narrowed to the crop), instead of the whole camera image for a crop and bicubic resize after:
+    the same geometry, about a quarter of the pixels for a 112-px model, no resize.
+    """
+
+    camera_size: int
+    crop: tuple[int, ...]
+    size: int
+
+    def __post_init__(self) -> None:
+        if self.crop:
+            x0, y0, x1, y1 = self.crop
+            if not (0 <= x0 < x1 <= self.camera_size and 0 <= y0 < y1 <= self.camera_size):
+                raise ValueError(f"crop {list(self.crop)} is not inside the {self.camera_size}-px camera image")
+        if self.size < 1:
+            raise ValueError(f"view size must be >= 1, got {self.size}")
+
+    def box(self, flipped: bool) -> tuple[float, float, float, float]:
+        """The crop as fractions (left, top, right, bottom) of MuJoCo's unflipped image."""
+        x0, y0, x1, y1 = self.crop or (0, 0, self.camera_size, self.camera_size)
+        if flipped:  # the stored image is MuJoCo's rotated 180 degrees
+            x0, y0, x1, y1 = self.camera_size - x1, self.camera_size - y1, self.camera_size - x0, self.camera_size - y0
+        return tuple(value / self.camera_size for value in (x0, y0, x1, y1))
+
+
+def narrow_frustum(scene, box: tuple[float, float, float, float]) -> None:
+    """Narrow the frustum of an updated ``mjvScene`` (a square camera image) to ``box``
+    (left, top, right, bottom fractions of the image): the viewport then shows only that region."""
+    for camera in scene.camera:
+        half_width = (camera.frustum_top - camera.frustum_bottom) / 2  # square image: width = height
+        left = camera.frustum_center - half_width
+        top, height = camera.frustum_top, camera.frustum_top - camera.frustum_bottom
+        new_left, new_right = left + 2 * half_width * box[0], left + 2 * half_width * box[2]
+        camera.frustum_center = (new_left + new_right) / 2
+        camera.frustum_width = (new_right - new_left) / 2
+        camera.frustum_top, camera.frustum_bottom = top - height * box[1], top - height * box[3]
+
+
+@dataclass(frozen=True)
 class Variation:
     """One MetaWorld task variation: ``MT1(env_id, seed=seed).train_tasks[index]``."""
 
@@ -146,7 +189,18 @@ def metaworld_task_ids() -> list[str]:
 class MetaWorldScene:
     """One MetaWorld environment with clipft's camera and fast offscreen renderer."""
 
-    def __init__(self, task: TaskSpec, camera: str = "corner4", image_size: int = 224, max_steps: int | None = None):
+    def __init__(
+        self,
+        task: TaskSpec,
+        camera: str = "corner4",
+        image_size: int = 224,
+        max_steps: int | None = None,
+        view: ImageView | None = None,
+    ):
+        """``view``: render only a model's view of the ``image_size`` camera image (its crop, at
+        its input size); None: the whole camera image, as collected."""
+        if view is not None and view.camera_size != image_size:
+            raise ValueError(f"view of a {view.camera_size}-px camera image, but the camera renders {image_size} px")
         if camera not in CAMERAS:
             raise ValueError(f"unknown camera {camera!r}; MetaWorld cameras: {', '.join(CAMERAS)}")
         mujoco = load_simulator()
@@ -154,6 +208,7 @@ class MetaWorldScene:
         self.task = task
         self.camera = camera
         self.image_size = image_size
+        self.view = view
         self._mujoco = mujoco
         benchmark = _benchmark(task.env_id, 0)
         self.env = benchmark.train_classes[task.env_id]()
@@ -162,8 +217,9 @@ class MetaWorldScene:
         # Fast settings: no multisampling (set before the renderer allocates its buffers),
         # no shadows or reflections. ~10x faster on llvmpipe, same geometry.
         model.vis.quality.offsamples = 0
-        model.vis.global_.offwidth = max(model.vis.global_.offwidth, image_size)
-        model.vis.global_.offheight = max(model.vis.global_.offheight, image_size)
+        rendered = view.size if view is not None else image_size
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, rendered)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, rendered)
         for site in (
             "goal",
             "goal_reach",
@@ -176,6 +232,7 @@ class MetaWorldScene:
                 pass
         self._renderer = None  # made on first render: trials that only need positions never open GL
         self._flip = camera in FLIPPED_CAMERAS
+        self._box = view.box(self._flip) if view is not None else None
 
     def reset(self, variation: Variation) -> Observation:
         """Reset into a task variation and return the first (fresh) observation."""
@@ -217,16 +274,26 @@ class MetaWorldScene:
     def open_renderer(self) -> None:
         """Create the offscreen renderer (raises RenderBackendError, with the fix, when GL is missing)."""
         if self._renderer is None:
-            self._renderer = fast_renderer(self.env.model, self.image_size)
+            self._renderer = fast_renderer(self.env.model, self.view.size if self.view else self.image_size)
 
-    def render(self) -> np.ndarray:
-        """The camera image as uint8 (H, W, 3): what the collector stores and the controller sees."""
+    def render(self, out: np.ndarray | None = None) -> np.ndarray:
+        """The camera image as uint8 (H, W, 3): what the collector stores and the controller sees;
+        with a ``view``, only the model's view of it, rendered at the model's input size.
+
+        ``out``: a C-contiguous (H, W, 3) uint8 array to write the image into (a row of the
+        lockstep batch), saving a copy.
+        """
         self.open_renderer()
         self._renderer.update_scene(self.env.data, camera=self.camera)
+        if self._box is not None:
+            narrow_frustum(self._renderer.scene, self._box)
         image = self._renderer.render()
         if self._flip:
             image = image[::-1, ::-1]
-        return np.ascontiguousarray(image)
+        if out is None:
+            return np.ascontiguousarray(image)
+        out[...] = image
+        return out
 
     def success_distance(self, observation: Observation) -> float:
         """Handle-to-target distance along the handle's motion (the paper's success rule)."""

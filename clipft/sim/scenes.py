@@ -5,10 +5,15 @@ from __future__ import annotations
 from clipft.tasks import TaskSpec
 
 
-def make_scene(task: TaskSpec, camera: str = "corner4", image_size: int = 224, max_steps: int | None = None):
+def make_scene(task: TaskSpec, camera: str = "corner4", image_size: int = 224, max_steps: int | None = None, view=None):
     """A scene with the shared interface: reset(variation), step(action, substeps), render(),
-    success_distance(observation), controller_action(command), open_renderer(), close()."""
+    success_distance(observation), controller_action(command), open_renderer(), close().
+
+    ``view`` (an ``ImageView``): render only a model's view of the camera image (MetaWorld scenes;
+    see ``supports_view``)."""
     if task.simulator == "rearrange":
+        if view is not None:
+            raise ValueError(f"task {task.name!r}: the rearrangement scenes render the whole camera image only")
         from clipft.sim.rearrange import RearrangeScene
 
         return RearrangeScene(task, camera=camera, image_size=image_size, max_steps=max_steps)
@@ -16,4 +21,9 @@ def make_scene(task: TaskSpec, camera: str = "corner4", image_size: int = 224, m
         raise ValueError(f"task {task.name!r}: unknown simulator {task.simulator!r} (metaworld, rearrange)")
     from clipft.sim.metaworld_scene import MetaWorldScene
 
-    return MetaWorldScene(task, camera=camera, image_size=image_size, max_steps=max_steps)
+    return MetaWorldScene(task, camera=camera, image_size=image_size, max_steps=max_steps, view=view)
+
+
+def supports_view(task: TaskSpec) -> bool:
+    """Whether the task's scenes can render a model's view directly (``make_scene(view=...)``)."""
+    return task.simulator == "metaworld"

@@ -1,0 +1,140 @@
+"""The fast path: scenes render a model's view (its crop, at its input size) straight away."""
+
+import numpy as np
+import pytest
+import torch
+from PIL import Image
+
+from clipft.models import crop_and_resize
+from clipft.sim.metaworld_scene import ImageView, Variation
+from clipft.tasks import PAPER_TASKS
+
+
+def test_a_view_must_lie_inside_its_camera_image():
+    with pytest.raises(ValueError, match="not inside"):
+        ImageView(camera_size=224, crop=(100, 0, 240, 112), size=112)
+    with pytest.raises(ValueError, match="not inside"):
+        ImageView(camera_size=224, crop=(50, 10, 50, 100), size=112)
+    view = ImageView(camera_size=224, crop=(0, 56, 112, 224), size=112)
+    assert view.box(flipped=False) == (0.0, 0.25, 0.5, 1.0)
+    assert view.box(flipped=True) == (0.5, 0.0, 1.0, 0.75)  # the stored image is MuJoCo's rotated 180 degrees
+    assert ImageView(camera_size=224, crop=(), size=112).box(flipped=True) == (0.0, 0.0, 1.0, 1.0)
+
+
+def test_model_view_of_a_scorer():
+    from clipft.control.closed_loop import GoalScorer
+    from clipft.control.sim_world import model_view
+
+    class Scorer:
+        needs_images = True
+        image_size = 112
+        crop = [10, 20, 200, 210]
+
+    assert model_view(Scorer(), 224) == ImageView(224, (10, 20, 200, 210), 112)
+    Scorer.crop = []
+    assert model_view(Scorer(), 224) == ImageView(224, (), 112)
+    assert model_view(Scorer(), 112) is None  # the whole camera image at the model's size: nothing to save
+    assert model_view(GoalScorer(), 224) is None
+
+
+def _scene(view=None, camera="corner4", image_size=224):
+    from clipft.sim.metaworld_scene import MetaWorldScene
+
+    scene = MetaWorldScene(PAPER_TASKS["drawer-open"], camera=camera, image_size=image_size, view=view)
+    scene.reset(Variation(seed=3, index=7))
+    rng = np.random.default_rng(1)
+    for _ in range(5):  # move the arm off its start pose
+        scene.step(scene.controller_action(rng.uniform(-1, 1, 3)), substeps=4)
+    return scene
+
+
+@pytest.mark.metaworld
+@pytest.mark.parametrize("camera", ["corner4", "topview"])  # a flipped camera and an upright one
+def test_a_crop_rendered_at_its_own_size_is_the_crop_of_the_camera_image(camera):
+    crop = (30, 50, 142, 162)
+    full, cropped = _scene(camera=camera), _scene(ImageView(224, crop, 112), camera=camera)
+    try:
+        reference = full.render()[crop[1] : crop[3], crop[0] : crop[2]]
+        image = cropped.render()
+        assert image.shape == (112, 112, 3)
+        np.testing.assert_array_equal(image, reference)
+        out = np.zeros_like(image)
+        assert cropped.render(out=out) is out
+        np.testing.assert_array_equal(out, reference)
+    finally:
+        full.close()
+        cropped.close()
+
+
+@pytest.mark.metaworld
+@pytest.mark.parametrize("crop", [(), (20, 40, 200, 220)])
+def test_the_rendered_view_matches_the_camera_image_cropped_and_resized(crop):
+    """Rendered at 112 px, the view is the 224-px image's bicubic resize up to aliasing: a few
+    grey levels on average, the same picture."""
+    full, direct = _scene(), _scene(ImageView(224, crop, 112))
+    try:
+        reference = np.asarray(crop_and_resize(Image.fromarray(full.render()), list(crop), 112)).astype(float)
+        image = direct.render().astype(float)
+        assert image.shape == reference.shape == (112, 112, 3)
+        assert np.abs(image - reference).mean() < 5.0
+        assert np.corrcoef(image.ravel(), reference.ravel())[0, 1] > 0.97
+        shifted = np.roll(reference, 4, axis=1)  # a 4-px shift of the same picture is further away
+        assert np.abs(image - reference).mean() < 0.6 * np.abs(image - shifted).mean()
+    finally:
+        full.close()
+        direct.close()
+
+
+@pytest.mark.metaworld
+def test_a_world_with_a_model_view_feeds_the_scorer_its_inputs_directly():
+    from clipft.control.clip_scorer import ClipScorer
+    from clipft.control.closed_loop import run_trials
+    from clipft.control.controller import ControllerConfig
+    from clipft.control.sim_world import SimWorld, model_view
+    from clipft.models import ModelConfig
+
+    task = PAPER_TASKS["drawer-open"]
+    torch.manual_seed(0)
+    scorer = ClipScorer(ModelConfig(architecture="clipft-tiny-p16-112"), task.t1, task.t2)
+    view = model_view(scorer, 224)
+    reference, fast = SimWorld(task, 2, steps=5), SimWorld(task, 2, steps=5, view=view)
+    try:
+        variations = [Variation(0, 0), Variation(0, 1)]
+        slow, quick = reference.reset(variations), fast.reset(variations)
+        assert slow.image_view is None and slow.images.shape == (2, 224, 224, 3)
+        assert quick.image_view == view and quick.images.shape == (2, 112, 112, 3)
+        pixels = torch.from_numpy(quick.images.transpose(0, 3, 1, 2).copy())
+        torch.testing.assert_close(scorer.encode_observation(quick), scorer.encode_pixels(pixels))
+        cosine = torch.nn.functional.cosine_similarity(
+            scorer.encode_observation(slow), scorer.encode_observation(quick)
+        )
+        assert (cosine > 0.9).all()
+        with pytest.raises(ValueError, match="not this model's"):
+            other = ClipScorer(ModelConfig(architecture="clipft-tiny-p16-160"), task.t1, task.t2)
+            other.encode_observation(quick)
+        records = run_trials(
+            fast, scorer, variations, 5, task.success_distance, ControllerConfig(), np.random.default_rng(0)
+        )
+        assert records.distance.shape == (2, 6)
+    finally:
+        reference.close()
+        fast.close()
+
+
+@pytest.mark.metaworld
+def test_tasks_without_view_rendering_fall_back_to_the_camera_image():
+    from clipft.control.sim_world import SimWorld
+    from clipft.sim.scenes import make_scene, supports_view
+    from clipft.tasks import TASKS
+
+    task = TASKS["box-rearrangement"]
+    assert not supports_view(task) and supports_view(PAPER_TASKS["drawer-open"])
+    with pytest.raises(ValueError, match="whole camera image"):
+        make_scene(task, view=ImageView(224, (), 112))
+    world = SimWorld(task, 1, steps=2, view=ImageView(224, (), 112))
+    try:
+        observation = world.reset([Variation(0, 0)])
+        assert world.view is None and observation.image_view is None
+        assert observation.images.shape == (1, 224, 224, 3)
+    finally:
+        world.close()
