@@ -37,10 +37,12 @@ def test_model_view_of_a_scorer():
     assert model_view(GoalScorer(), 224) is None
 
 
-def _scene(view=None, camera="corner4", image_size=224):
+def _scene(view=None, camera="corner4", image_size=224, mesh_cell=0.0):
     from clipft.sim.metaworld_scene import MetaWorldScene
 
-    scene = MetaWorldScene(PAPER_TASKS["drawer-open"], camera=camera, image_size=image_size, view=view)
+    scene = MetaWorldScene(
+        PAPER_TASKS["drawer-open"], camera=camera, image_size=image_size, view=view, mesh_cell=mesh_cell
+    )
     scene.reset(Variation(seed=3, index=7))
     rng = np.random.default_rng(1)
     for _ in range(5):  # move the arm off its start pose
@@ -138,3 +140,39 @@ def test_tasks_without_view_rendering_fall_back_to_the_camera_image():
         assert observation.images.shape == (1, 224, 224, 3)
     finally:
         world.close()
+
+
+@pytest.mark.metaworld
+def test_simplified_meshes_keep_the_picture_with_fewer_faces():
+    from clipft.sim.metaworld_scene import simplified_meshes
+
+    full, simple = _scene(ImageView(224, (), 112)), _scene(ImageView(224, (), 112), mesh_cell=0.004)
+    try:
+        model = simple.env.model
+        faces = model.mesh_facenum.copy()
+        reduced = simplified_meshes(model, 0.004)
+        assert reduced.mesh_face.shape == model.mesh_face.shape
+        assert reduced.mesh_facenum.sum() < 0.6 * faces.sum()
+        assert (reduced.mesh_facenum <= faces).all() and (reduced.mesh_facenum > 0).all()
+        np.testing.assert_array_equal(model.mesh_facenum, faces)  # the simulated model is untouched
+        image, reference = simple.render().astype(float), full.render().astype(float)
+        assert np.abs(image - reference).mean() < 2.0
+        assert np.corrcoef(image.ravel(), reference.ravel())[0, 1] > 0.98
+    finally:
+        full.close()
+        simple.close()
+
+
+def test_fast_render_options_follow_the_switch_and_the_model():
+    from clipft.control.closed_loop import GoalScorer
+    from clipft.control.sim_world import FAST_MESH_CELL, fast_render_options
+
+    class Scorer:
+        needs_images = True
+        image_size = 112
+        crop = []
+
+    assert fast_render_options(False, Scorer(), 224) == {}
+    assert fast_render_options(True, Scorer(), 224) == {"view": ImageView(224, (), 112), "mesh_cell": FAST_MESH_CELL}
+    assert fast_render_options(True, Scorer(), 112) == {}
+    assert fast_render_options(True, GoalScorer(), 224) == {}

@@ -45,6 +45,10 @@ class WorldObservation:
     rendered at its input size), which that model takes as they are."""
 
 
+FAST_MESH_CELL = 0.004
+"""Mesh simplification of the fast path (``SimWorld(mesh_cell=...)``): 4 mm cells, invisible at 112 px."""
+
+
 def model_view(scorer, camera_size: int) -> ImageView | None:
     """The view of a ``camera_size`` camera image that an image scorer's model sees (its crop
     and input size), or None where it sees the whole image at the camera's size (nothing to save)
@@ -55,6 +59,13 @@ def model_view(scorer, camera_size: int) -> ImageView | None:
     if not crop and scorer.image_size == camera_size:
         return None
     return ImageView(camera_size=camera_size, crop=crop, size=scorer.image_size)
+
+
+def fast_render_options(fast: bool, scorer, camera_size: int) -> dict:
+    """``SimWorld`` options of the fast path for a scorer (``EvalConfig.fast_render``): its model's
+    view with simplified meshes; none when ``fast`` is off or the model sees the whole camera image."""
+    view = model_view(scorer, camera_size) if fast else None
+    return {} if view is None else {"view": view, "mesh_cell": FAST_MESH_CELL}
 
 
 class SimWorld:
@@ -70,20 +81,24 @@ class SimWorld:
         steps: int | None = None,
         substeps: int = 1,
         view: ImageView | None = None,
+        mesh_cell: float = 0.0,
     ):
         """``steps``: control steps per episode (default the task's); ``substeps``: MetaWorld steps
         per control step, the command held over them (8: the paper's 0.1 s control step).
 
         ``view`` (the fast path, ``model_view(scorer, image_size)``): render only what the scorer's
         model sees, its crop of the ``image_size`` camera image straight at its input size; the
-        observations say so (``image_view``). Tasks whose scenes cannot (``supports_view``) render
-        the whole camera image, as without it."""
+        observations say so (``image_view``). ``mesh_cell`` > 0 (the fast path: ``FAST_MESH_CELL``):
+        render simplified meshes (``simplified_meshes``). Tasks whose scenes cannot
+        (``supports_view``) render the whole camera image with MetaWorld's meshes, as without them."""
         if substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {substeps}")
         self.task = task
         self.render = render
         self.substeps = substeps
-        self.view = view if view is not None and supports_view(task) else None
+        fast = supports_view(task)
+        self.view = view if fast else None
+        self.mesh_cell = mesh_cell if fast else 0.0
         self._image_side = self.view.size if self.view is not None else image_size
         self.scenes = [
             make_scene(
@@ -92,6 +107,7 @@ class SimWorld:
                 image_size=image_size,
                 max_steps=(steps or task.episode_steps) * substeps,
                 view=self.view,
+                mesh_cell=self.mesh_cell,
             )
             for _ in range(trials)
         ]

@@ -72,6 +72,11 @@ class EvalConfig:
     """Columns of the tables."""
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     """Randomized-controller gains and switches."""
+    fast_render: bool = False
+    """Render each CLIP column's images as its model sees them, its crop straight at its input size
+    with simplified meshes (``clipft.control.sim_world.model_view``: about 1.7x the control steps/s
+    of the tiny model; MetaWorld tasks). Off: the whole ``image_size`` camera image, cropped and
+    resized, as the training data was made (the reference path)."""
     stop_at_success: bool = False
     """End a lockstep batch once each of its trials has succeeded at some step (clipft's, for speed:
     the any-step figures, first-success steps and signal agreements of those steps are unchanged;

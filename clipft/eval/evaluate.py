@@ -214,7 +214,7 @@ def record_in_model_cards(cfg: EvalConfig, output: Path) -> list[Path]:
 
 def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episodes_path: Path, stop, on_done) -> None:
     """Run the batches, appending one record per finished trial to ``episodes_path``."""
-    from clipft.control.sim_world import SimWorld
+    from clipft.control.sim_world import SimWorld, fast_render_options
 
     tasks = {task.name: task for task in resolve_tasks(cfg.tasks)}
     scorer_configs = {scorer.name: scorer for scorer in cfg.scorers}
@@ -248,6 +248,7 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
                 render=scorer.needs_images,
                 steps=steps,
                 substeps=cfg.substeps,
+                **fast_render_options(cfg.fast_render, scorer, cfg.image_size),  # clipft.control.sim_world
             )
             try:
                 records = run_trials(

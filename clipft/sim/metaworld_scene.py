@@ -170,6 +170,37 @@ def fast_renderer(model, image_size: int):
     return renderer
 
 
+def simplified_meshes(model, cell: float):
+    """A copy of ``model`` for rendering only, its meshes simplified by vertex clustering: the
+    vertices in each ``cell``-metre grid cell merge into one, faces that collapse are dropped.
+
+    The bodies, geoms and materials are the model's, so MuJoCo draws the simulation's data with it;
+    only the renderer's triangles change (the Sawyer's visual meshes carry 68k faces, far more than
+    a 112-px image resolves; 4 mm cells keep 28k). Face counts shrink in place, arrays keep their size.
+    """
+    import copy
+
+    simple = copy.copy(model)
+    for mesh in range(simple.nmesh):
+        first_vertex, vertices = simple.mesh_vertadr[mesh], simple.mesh_vertnum[mesh]
+        first_face, faces = simple.mesh_faceadr[mesh], simple.mesh_facenum[mesh]
+        cells = np.floor(simple.mesh_vert[first_vertex : first_vertex + vertices] / cell).astype(np.int64)
+        _, representative, inverse = np.unique(cells, axis=0, return_index=True, return_inverse=True)
+        merged = representative[inverse.ravel()][simple.mesh_face[first_face : first_face + faces]]
+        kept = np.flatnonzero(
+            (merged[:, 0] != merged[:, 1]) & (merged[:, 1] != merged[:, 2]) & (merged[:, 0] != merged[:, 2])
+        )
+        _, unique = np.unique(np.sort(merged[kept], axis=1), axis=0, return_index=True)
+        kept = kept[np.sort(unique)]
+        block = slice(first_face, first_face + len(kept))
+        simple.mesh_face[block] = merged[kept]
+        for per_face in (simple.mesh_facenormal, simple.mesh_facetexcoord):
+            if per_face.size:
+                per_face[block] = per_face[first_face : first_face + faces][kept].copy()
+        simple.mesh_facenum[mesh] = len(kept)
+    return simple
+
+
 @lru_cache(maxsize=4)
 def _benchmark(env_id: str, seed: int):
     load_simulator()
@@ -196,9 +227,11 @@ class MetaWorldScene:
         image_size: int = 224,
         max_steps: int | None = None,
         view: ImageView | None = None,
+        mesh_cell: float = 0.0,
     ):
         """``view``: render only a model's view of the ``image_size`` camera image (its crop, at
-        its input size); None: the whole camera image, as collected."""
+        its input size); None: the whole camera image, as collected. ``mesh_cell`` > 0: render
+        meshes simplified to that grid (metres, ``simplified_meshes``); 0: as MetaWorld has them."""
         if view is not None and view.camera_size != image_size:
             raise ValueError(f"view of a {view.camera_size}-px camera image, but the camera renders {image_size} px")
         if camera not in CAMERAS:
@@ -209,6 +242,7 @@ class MetaWorldScene:
         self.camera = camera
         self.image_size = image_size
         self.view = view
+        self.mesh_cell = mesh_cell
         self._mujoco = mujoco
         benchmark = _benchmark(task.env_id, 0)
         self.env = benchmark.train_classes[task.env_id]()
@@ -274,7 +308,8 @@ class MetaWorldScene:
     def open_renderer(self) -> None:
         """Create the offscreen renderer (raises RenderBackendError, with the fix, when GL is missing)."""
         if self._renderer is None:
-            self._renderer = fast_renderer(self.env.model, self.view.size if self.view else self.image_size)
+            model = simplified_meshes(self.env.model, self.mesh_cell) if self.mesh_cell > 0 else self.env.model
+            self._renderer = fast_renderer(model, self.view.size if self.view else self.image_size)
 
     def render(self, out: np.ndarray | None = None) -> np.ndarray:
         """The camera image as uint8 (H, W, 3): what the collector stores and the controller sees;
