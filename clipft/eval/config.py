@@ -74,7 +74,7 @@ class EvalConfig:
     """Randomized-controller gains and switches."""
     fast_render: bool = False
     """Render each CLIP column's images as its model sees them, its crop straight at its input size
-    with simplified meshes (``clipft.control.sim_world.model_view``: about 1.7x the control steps/s
+    with simplified meshes (``clipft.control.sim_world.model_view``: about 1.6x the control steps
     of the tiny model; MetaWorld tasks). Off: the whole ``image_size`` camera image, cropped and
     resized, as the training data was made (the reference path)."""
     stop_at_success: bool = False
