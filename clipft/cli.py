@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from clipft import __version__
-from clipft.collect.config import ConfigError
+from clipft.errors import ConfigError
 
 USAGE = """usage: clipft <command> [CONFIG.yaml] [--flag value ...]
 
@@ -482,7 +482,7 @@ def _run(argv: list[str]) -> int:
     from lerobot.utils.import_utils import register_third_party_plugins
 
     register_third_party_plugins()  # robot types of installed LeRobot plugins
-    from clipft.robots.fiducial import FiducialError
+    from clipft.errors import FiducialError
     from clipft.robots.run import RunConfig, run_robot
     from clipft.robots.safety import LostFrame
 
@@ -506,7 +506,7 @@ def _record(argv: list[str]) -> int:
     from lerobot.utils.import_utils import register_third_party_plugins
 
     register_third_party_plugins()
-    from clipft.robots.fiducial import FiducialError
+    from clipft.errors import FiducialError
     from clipft.robots.record import RecordConfig, record
     from clipft.robots.safety import LostFrame
 
@@ -592,7 +592,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: unknown command {command!r}; commands: {', '.join(COMMANDS)}\n", file=sys.stderr)
         print(USAGE, file=sys.stderr)
         return 2
-    from clipft.tasks import TaskError
+    from clipft.errors import TaskError
 
     private_datasets_cache()
     try:

@@ -37,14 +37,14 @@ def main() -> int:
     import torch
 
     torch.set_num_threads(1)
-    from clipft.control.clip_scorer import ClipScorer, preprocess_images
+    from clipft.control.clip_scorer import ClipScorer
     from clipft.control.controller import ControllerConfig, RandomizedController
     from clipft.control.sim_world import SimWorld, model_view
     from clipft.models import ModelConfig
+    from clipft.preprocess import normalise_images, preprocess_images
     from clipft.sim.metaworld_scene import Variation, narrow_frustum
     from clipft.tasks import resolve_tasks
     from clipft.train.loss import similarity_difference
-    from clipft.train.trainer import normalise_images
 
     task = resolve_tasks(args.task)[0]
     scorer = ClipScorer(ModelConfig(architecture=args.model), task.t1, task.t2)

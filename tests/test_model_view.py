@@ -5,7 +5,7 @@ import pytest
 import torch
 from PIL import Image
 
-from clipft.models import crop_and_resize
+from clipft.preprocess import crop_and_resize
 from clipft.sim.metaworld_scene import ImageView, Variation
 from clipft.tasks import PAPER_TASKS
 

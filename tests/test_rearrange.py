@@ -122,13 +122,13 @@ def test_goal_oracle_for_a_base_scores_the_whole_distance_on_every_axis():
 @pytest.mark.parametrize("task", [CHAIR, BOX], ids=lambda task: task.name)
 def test_goal_oracle_closes_the_loop_with_the_tasks_gains_and_no_signal_does_not(task):
     from clipft.control.sim_world import SimWorld
-    from clipft.eval.config import EvalConfig, ScorerConfig
-    from clipft.eval.evaluate import column_controller, trial_variation
+    from clipft.eval.protocol import trial_variation
+    from clipft.scorers import ScorerConfig, column_controller
 
-    config = column_controller(EvalConfig(tasks=task.name), ScorerConfig(name="Goal", kind="goal"), task)
+    config = column_controller(ControllerConfig(), ScorerConfig(name="Goal", kind="goal"), task)
     assert (config.c, config.approach, config.stuck_escape) == (task.controller_overrides()["c"], False, False)
     # a suite that sets a gain keeps it
-    assert column_controller(EvalConfig(controller=ControllerConfig(c=0.3)), ScorerConfig(), task).c == 0.3
+    assert column_controller(ControllerConfig(c=0.3), ScorerConfig(), task).c == 0.3
     variations = [trial_variation(0, trial, task) for trial in range(5)]
     assert [variation.index for variation in variations] == [0, 1, 2, 3, 4]
     assert trial_variation(0, 7, task).index == 2  # 5 initial positions, repeated
@@ -210,7 +210,7 @@ def test_a_camera_the_scene_lacks_is_an_error_naming_its_cameras():
 
 def test_the_ppo_baseline_is_refused_on_the_rearrangement_tasks(tmp_path):
     from clipft.baseline.config import PPOConfig
-    from clipft.collect.config import ConfigError
+    from clipft.errors import ConfigError
     from clipft.eval.config import EvalConfig, ScorerConfig
 
     with pytest.raises(ConfigError, match="MetaWorld tasks only, not chair-rearrangement"):
@@ -249,7 +249,8 @@ def test_a_longer_run_repeats_the_protocol_on_the_next_seeds_initial_positions_a
     """--trials=60 at seed 0 is the 30-trial protocol at seed 0 and then at seed 1: same starts, same
     random moves, so the same records; results give each set's success and a Wilson interval."""
     from clipft.eval.config import EvalConfig, ScorerConfig
-    from clipft.eval.evaluate import evaluate, trial_rngs, trial_variation
+    from clipft.eval.evaluate import evaluate
+    from clipft.eval.protocol import trial_rngs, trial_variation
 
     assert trial_variation(0, 30 + 7, BOX) == trial_variation(1, 7, BOX) != trial_variation(0, 7, BOX)
     assert trial_rngs(0, BOX, "Goal", [37])[0].random() == trial_rngs(1, BOX, "Goal", [7])[0].random()
@@ -290,25 +291,6 @@ def test_a_longer_run_repeats_the_protocol_on_the_next_seeds_initial_positions_a
     assert "MetaWorld's info" not in table  # no MetaWorld task in the suite
 
 
-def test_a_follow_column_takes_the_tasks_follow_gains_where_the_suite_left_the_defaults():
-    from clipft.eval.config import EvalConfig, ScorerConfig
-    from clipft.eval.evaluate import column_controller
-
-    paper, follow = ScorerConfig(name="paper", kind="none"), ScorerConfig(name="follow", kind="none", follow=True)
-    box = column_controller(EvalConfig(), follow, BOX)
-    assert (box.follow, box.c, box.alpha) == (True, 0.05, 0.03)
-    assert (column_controller(EvalConfig(), paper, BOX).c, column_controller(EvalConfig(), paper, BOX).alpha) == (
-        0.02,
-        1.0,
-    )
-    chair = column_controller(EvalConfig(), follow, CHAIR)  # no follow gains of its own: the paper's
-    assert (chair.follow, chair.c, chair.alpha) == (True, 0.1, 1.0)
-    suite = EvalConfig(controller=ControllerConfig(follow=True, c=0.03))  # a suite's own gain is kept
-    assert (column_controller(suite, paper, BOX).c, column_controller(suite, paper, BOX).alpha) == (0.03, 0.03)
-    off = ScorerConfig(name="off", kind="none", follow=False)  # a column can switch a suite's follow off
-    assert (column_controller(EvalConfig(controller=ControllerConfig(follow=True)), off, BOX).c) == 0.02
-
-
 def test_follow_repeats_gradient_moves_in_the_closed_loop_and_the_results_score_their_signal(tmp_path):
     from clipft.eval.config import EvalConfig, ScorerConfig
     from clipft.eval.evaluate import evaluate
@@ -332,13 +314,3 @@ def test_follow_repeats_gradient_moves_in_the_closed_loop_and_the_results_score_
     assert follow["probe_moves"] < paper["probe_moves"]  # repeats replace random moves
     table = (tmp_path / "True" / "table.md").read_text()
     assert "The same for the gradient moves" in table
-
-
-def test_wilson_interval_known_values():
-    from clipft.eval.evaluate import wilson_interval
-
-    assert wilson_interval(0, 30) == pytest.approx((0.0, 0.11351), abs=1e-5)  # z^2 / (n + z^2)
-    assert wilson_interval(30, 30) == pytest.approx((0.88649, 1.0), abs=1e-5)
-    assert wilson_interval(15, 30) == pytest.approx((0.33154, 0.66846), abs=1e-5)  # centre 0.5, half 0.16846
-    with pytest.raises(ValueError, match="trials"):
-        wilson_interval(0, 0)

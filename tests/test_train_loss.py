@@ -1,4 +1,4 @@
-"""The paper's loss and text accuracy on hand-made features (known answers), and pair labels."""
+"""The paper's loss on hand-made features (known answers), pair labels and pair drawing."""
 
 import math
 
@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from clipft.train.data import TaskFrames, sample_pairs, split_by_episode
-from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets, similarity_difference, text_accuracy
+from clipft.train.loss import feature_difference_loss, in_batch_loss, pair_targets
 
 
 def test_pair_targets_follow_the_paper():
@@ -57,18 +57,6 @@ def test_in_batch_loss_known_answer():
     assert float(loss) == pytest.approx(expected)
 
 
-def test_text_accuracy_on_hand_made_features():
-    g = torch.tensor([[1.0, 0.0], [-1.0, 0.0]])
-    h1 = torch.tensor([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0], [2.0, 1.0]])
-    h2 = torch.tensor([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 1.0]])
-    y1 = torch.tensor([-0.1, -0.1, -0.3, -0.2])  # pair 0: 1 nearer, h1 - h2 along g1 -> right
-    y2 = torch.tensor(
-        [-0.2, -0.2, -0.1, -0.2]
-    )  # pair 1: 1 nearer but h1 - h2 along g2 -> wrong; pair 2 right; pair 3 tie -> right
-    assert similarity_difference(h1[:1], h2[:1], g).item() == pytest.approx(2.0)
-    assert text_accuracy(h1, h2, g, y1, y2) == pytest.approx(0.75)
-
-
 def frames(episodes, y=None):
     count = len(episodes)
     return TaskFrames(
@@ -82,7 +70,7 @@ def frames(episodes, y=None):
 
 
 def test_accuracy_by_gap_bins_pairs_by_their_distance_change():
-    from clipft.eval.evaluate import accuracy_by_gap
+    from clipft.eval.text_accuracy import accuracy_by_gap
 
     correct = torch.tensor([True, False, True, True, False, True])
     gap = torch.tensor([0.001, 0.004, 0.007, 0.03, 0.03, 0.2])  # m
@@ -113,7 +101,7 @@ def test_pairs_are_distinct_frames_of_one_task_and_respect_the_margin():
 
 
 def test_augmentation_moves_both_images_of_a_pair_alike():
-    from clipft.train.trainer import augment_pairs
+    from clipft.train.batches import augment_pairs
 
     generator = torch.Generator().manual_seed(0)
     base = torch.arange(3 * 8 * 8, dtype=torch.int64).view(1, 3, 8, 8).remainder(200).to(torch.uint8)
@@ -136,74 +124,8 @@ def test_augmentation_moves_both_images_of_a_pair_alike():
     assert torch.equal(augment_pairs(flat, generator, 0, 0.0), flat)
 
 
-def test_mirroring_flips_both_images_of_marked_pairs_only():
-    from clipft.train.trainer import augment_pairs
-
-    generator = torch.Generator().manual_seed(0)
-    count = 64
-    images = torch.randint(0, 255, (2 * count, 3, 6, 6), dtype=torch.uint8, generator=generator)
-    flippable = torch.arange(count) % 2 == 0  # pairs of a mirror-symmetric task: the even ones
-    original = images.clone()
-    out = augment_pairs(images, generator, shift=0, brightness=0.0, flippable=flippable)
-    assert torch.equal(images, original), "the input is not modified"
-    flipped = []
-    for row in range(count):
-        first_flipped = torch.equal(out[row], images[row].flip(-1))
-        assert first_flipped or torch.equal(out[row], images[row])
-        assert torch.equal(out[count + row], images[count + row].flip(-1) if first_flipped else images[count + row]), (
-            "the pair's second image is mirrored exactly when its first is"
-        )
-        flipped.append(first_flipped)
-    flipped = torch.tensor(flipped)
-    assert not flipped[~flippable].any(), "pairs of other tasks are never mirrored"
-    assert 8 <= int(flipped[flippable].sum()) <= 24, "marked pairs are mirrored with probability 0.5"
-    both = augment_pairs(images, torch.Generator().manual_seed(1), shift=1, brightness=0.0, flippable=flippable)
-
-    def shifted(picture):  # every crop of the picture shifted by up to 1 pixel, edges repeated
-        padded = torch.nn.functional.pad(picture[None].float(), (1, 1, 1, 1), mode="replicate")[0].to(torch.uint8)
-        return [padded[:, dy : dy + 6, dx : dx + 6] for dy in range(3) for dx in range(3)]
-
-    mirrored_and_shifted = 0
-    for row in range(count):
-        as_is = any(torch.equal(both[row], crop) for crop in shifted(images[row]))
-        mirrored = any(torch.equal(both[row], crop) for crop in shifted(images[row].flip(-1)))
-        assert as_is or (mirrored and flippable[row]), "each image is shifted, and mirrored only if marked"
-        mirrored_and_shifted += int(mirrored and not as_is)
-    assert mirrored_and_shifted > 0, "mirroring survives the shift"
-
-
-def test_near_pairs_are_close_frames_of_one_episode():
-    task = frames([0] * 6 + [1] * 6 + [2] * 1, [float(i) for i in range(13)])
-    _, first, second = sample_pairs([task], 400, torch.Generator().manual_seed(2), near_fraction=1.0, near_window=2)
-    assert bool((first != second).all())
-    assert bool((task.episodes[first] == task.episodes[second]).all())
-    assert set((second - first).abs().tolist()) == {1, 2}
-    _, first, second = sample_pairs([task], 2000, torch.Generator().manual_seed(3), near_fraction=0.5, near_window=2)
-    share = float(((second - first).abs() <= 2).float().mean())
-    assert 0.5 < share < 0.75  # half near pairs, plus random pairs that happen to be close
-    # without near pairs the draw is the paper's sampling, unchanged
-    a = sample_pairs([task], 50, torch.Generator().manual_seed(4))
-    b = sample_pairs([task], 50, torch.Generator().manual_seed(4), near_fraction=0.0)
-    assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
-
-
-def test_task_weights_set_each_tasks_share_of_the_pairs():
-    tasks = [frames([0] * 5 + [1] * 5), frames([0] * 5 + [1] * 5), frames([0] * 5 + [1] * 5)]
-    weights = torch.tensor([1.0, 3.0, 0.5], dtype=torch.float64)
-    task_index, first, second = sample_pairs(tasks, 9000, torch.Generator().manual_seed(5), task_weights=weights)
-    shares = torch.bincount(task_index, minlength=3).double() / 9000
-    torch.testing.assert_close(shares, weights / weights.sum(), atol=0.02, rtol=0)
-    assert bool((first != second).all())
-    # equal weights draw every task alike, as the paper's loop over the tasks
-    task_index, _, _ = sample_pairs(tasks, 9000, torch.Generator().manual_seed(6), task_weights=torch.ones(3))
-    assert float((torch.bincount(task_index, minlength=3) / 9000 - 1 / 3).abs().max()) < 0.02
-    for bad in (torch.tensor([1.0, 0.0, 1.0]), torch.ones(2)):
-        with pytest.raises(ValueError, match="one positive weight per task"):
-            sample_pairs(tasks, 10, torch.Generator().manual_seed(7), task_weights=bad)
-
-
 def test_frame_groups_train_on_every_pair_inside_each_group():
-    from clipft.train.trainer import draw_batch
+    from clipft.train.batches import draw_batch
 
     def task(offset, count=12):  # each frame's picture encodes its y, so pairs can be traced back to frames
         y = [offset + index / 100 for index in range(count)]

@@ -43,14 +43,14 @@ def measure_eval(
     """
     import torch
 
-    from clipft.control.clip_scorer import ClipScorer, preprocess_images
+    from clipft.control.clip_scorer import ClipScorer
     from clipft.control.closed_loop import GoalScorer, run_trials
     from clipft.control.controller import ControllerConfig
     from clipft.control.sim_world import FAST_MESH_CELL, SimWorld, model_view
     from clipft.models import ModelConfig, load_model
+    from clipft.preprocess import normalise_images, preprocess_images
     from clipft.sim.metaworld_scene import Variation
     from clipft.tasks import resolve_tasks
-    from clipft.train.trainer import normalise_images
 
     task = resolve_tasks(task_name)[0]
     variations = [Variation.for_episode(0, trial) for trial in range(trials)]

@@ -29,7 +29,9 @@ def measure_ppo(
     import torch
 
     from clipft.baseline.config import PPOConfig
-    from clipft.baseline.ppo import _UpdateHook, build_model, make_envs
+    from clipft.baseline.env import make_envs
+    from clipft.baseline.policy import build_model
+    from clipft.baseline.ppo import _UpdateHook
     from clipft.tasks import resolve_tasks
 
     cfg = PPOConfig(tasks=tasks, envs=envs, epochs=epochs, update_steps=update_steps // envs * envs, substeps=substeps)

@@ -40,13 +40,12 @@ def measure_score(architecture: str, frames: int, batch_size: int = 64, image_si
     """
     import torch
 
-    from clipft.control.clip_scorer import preprocess_images
     from clipft.models import ModelConfig
+    from clipft.preprocess import normalise_images, preprocess_images
     from clipft.score import ProgressModel
     from clipft.score.command import score
     from clipft.score.config import ScoreConfig
     from clipft.tasks import TASKS
-    from clipft.train.trainer import normalise_images
 
     task = TASKS["drawer-open"]
     torch.manual_seed(0)

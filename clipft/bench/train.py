@@ -41,7 +41,9 @@ def measure_train(architecture: str, pairs: int, steps: int, warmup: int = 1, gr
     import torch
 
     from clipft.models import ModelConfig, load_model
-    from clipft.train.trainer import PairEncoder, PromptTable, draw_batch, image_statistics, pair_loss
+    from clipft.preprocess import image_statistics
+    from clipft.train.batches import PromptTable, draw_batch
+    from clipft.train.loss import PairEncoder, pair_loss
 
     torch.manual_seed(0)
     model, _config, image_size, tokenizer = load_model(ModelConfig(architecture=architecture))

@@ -27,9 +27,10 @@ import numpy as np
 import torch
 import torch.nn.functional as functional
 
-from clipft.control.clip_scorer import ClipScorer, preprocess_images
+from clipft.control.clip_scorer import ClipScorer
 from clipft.models import ModelConfig
-from clipft.train.loss import similarity_difference
+from clipft.preprocess import preprocess_images
+from clipft.scoring import similarity_difference
 
 
 @dataclass
