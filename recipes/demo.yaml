@@ -22,12 +22,12 @@ data:
   tie_weight: 100
   validation_moves:
   - outputs/demo/moves-heldout/drawer-open
-steps: 400
+steps: 250
 pairs_per_step: 32
 learning_rate: 0.0005
 weight_decay: 0.1
-warmup_steps: 40
-eval_every: 100
-checkpoint_every: 100
+warmup_steps: 25
+eval_every: 50
+checkpoint_every: 50
 seed: 0
-threads: 1
+threads: 2
