@@ -36,9 +36,8 @@ KNOWN: set[tuple[str, str]] = set()
 """Wrong-way imports that remain (docs/architecture.md, 'Where the code stands'): none. A fixed one
 must leave this set; no new one may join it."""
 
-KNOWN_CYCLES = {
-    ("clipft.collect.dataset", "clipft.collect.integrity"),
-}
+KNOWN_CYCLES: set[tuple[str, ...]] = set()
+"""Import cycles that remain: none."""
 
 
 def import_graph() -> dict[str, set[str]]:
