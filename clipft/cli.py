@@ -269,6 +269,11 @@ _COMMAND_OF = {
     "RepairConfig": "repair",
     "CalibrateConfig": "calibrate",
     "GoalConfig": "goal",
+    "BenchCollectConfig": "bench collect",
+    "BenchTrainConfig": "bench train",
+    "BenchEvalConfig": "bench eval",
+    "BenchPpoConfig": "bench ppo",
+    "BenchScoreConfig": "bench score",
 }
 
 
@@ -477,18 +482,12 @@ def _bench(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print("usage: clipft bench {collect,train,eval,ppo,score} [options]   (clipft bench collect --help)")
         return 0 if argv else 2
-    from clipft import bench
+    from clipft.bench import BENCHMARKS
 
-    benchmarks = {
-        "collect": bench.bench_collect_main,
-        "train": bench.bench_train_main,
-        "eval": bench.bench_eval_main,
-        "ppo": bench.bench_ppo_main,
-        "score": bench.bench_score_main,
-    }
-    if argv[0] not in benchmarks:
-        raise SystemExit(f"error: unknown benchmark {argv[0]!r}; available: {', '.join(benchmarks)}")
-    return benchmarks[argv[0]](argv[1:])
+    if argv[0] not in BENCHMARKS:
+        raise ConfigError(f"unknown benchmark {argv[0]!r}; accepted: {', '.join(BENCHMARKS)}")
+    config_class, run = BENCHMARKS[argv[0]]
+    return run(_parse_config(config_class, argv[1:]))
 
 
 def _score(argv: list[str]) -> int:

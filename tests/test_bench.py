@@ -1,6 +1,7 @@
 """The benchmarks run and report their figures (no speed assertions: machines are shared)."""
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -46,16 +47,39 @@ def test_eval_benchmark_reports_the_closed_loop_and_both_bounds():
 def test_eval_benchmark_writes_the_fast_path_figures(tmp_path):
     import json
 
-    from clipft.bench import bench_eval_main
+    from clipft.cli import main
 
     path = tmp_path / "eval.json"
-    assert (
-        bench_eval_main(
-            ["--architectures=clipft-tiny-p16-112", "--trials=1", "--steps=2", "--repeats=1", f"--json={path}"]
-        )
-        == 0
-    )
+    argv = ["--architectures=clipft-tiny-p16-112", "--trials=1", "--steps=2", "--repeats", "1", "--json", str(path)]
+    assert main(["bench", "eval", *argv]) == 0
     figures = json.loads(path.read_text())
     assert figures["architecture"] == "clipft-tiny-p16-112"
     assert figures["speedup_vs_reference"] == figures["architectures"][0]["speedup_vs_reference"] > 0
     assert figures["closed_loop_steps_per_s"] > 0 and figures["reference_steps_per_s"] > 0
+
+
+def test_every_bench_parses_a_draccus_config_and_keeps_the_old_spellings():
+    from clipft.bench import BENCHMARKS, BenchCollectConfig, BenchScoreConfig, BenchTrainConfig
+    from clipft.cli import _COMMAND_OF, _parse_config
+
+    for name, (config_class, run) in BENCHMARKS.items():
+        assert _COMMAND_OF[config_class.__name__] == f"bench {name}" and callable(run)
+        assert f"Example: clipft bench {name}" in config_class.__doc__
+    assert _parse_config(BenchCollectConfig, ["--image-size", "64"]).image_size == 64
+    assert _parse_config(BenchCollectConfig, ["--image_size=64", "--json", "out.json"]).json == Path("out.json")
+    assert _parse_config(BenchTrainConfig, ["--group-sizes", "0,4"]).group_sizes == "0,4"
+    assert _parse_config(BenchScoreConfig, ["--batch-size=8"]).batch_size == 8
+
+
+def test_a_bench_bad_value_or_name_is_one_line_and_exit_2(capsys):
+    from clipft.cli import main
+
+    assert main(["bench", "collect", "--samples", "many"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--samples" in err, err
+    assert main(["bench", "collect", "--sample=5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "did you mean samples" in err, err
+    assert main(["bench", "nope"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "collect, train, eval, ppo, score" in err, err

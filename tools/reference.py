@@ -1,8 +1,7 @@
 """Write docs/reference.md, every option of every ``clipft`` command, from the code that parses them.
 
-Every command but ``bench`` is parsed by draccus and read from its config dataclass (field, type,
-default, the field's docstring, nested configs as dotted names); the benchmarks from their argparse
-parsers.
+Every command is parsed by draccus and read from its config dataclass (field, type, default, the
+field's docstring, nested configs as dotted names).
 
     python tools/reference.py > docs/reference.md   # regenerate
     python tools/reference.py --check               # exit 1 when docs/reference.md is not current
@@ -20,7 +19,6 @@ import re
 import sys
 import textwrap
 import typing
-from collections.abc import Callable
 from pathlib import Path
 
 REPOSITORY = Path(__file__).resolve().parent.parent
@@ -131,53 +129,6 @@ def config_section(title: str, usage: str, config_class: type, level: str = "##"
     return f"{level} {title}\n\n{doc}\n\n`{usage}`\n\n{table(option_rows(config_class()))}\n"
 
 
-# ----------------------------------------------------------------------------- argparse commands
-
-
-class _Captured(Exception):
-    def __init__(self, parser: argparse.ArgumentParser):
-        self.parser = parser
-
-
-def captured_parser(handler: Callable[[list[str]], int], argv: list[str]) -> argparse.ArgumentParser:
-    """The ArgumentParser a command handler builds, taken at its ``parse_args`` (nothing runs)."""
-    original = argparse.ArgumentParser.parse_args
-
-    def capture(self, *args, **kwargs):
-        raise _Captured(self)
-
-    argparse.ArgumentParser.parse_args = capture
-    try:
-        handler(argv)
-    except _Captured as captured:
-        return captured.parser
-    finally:
-        argparse.ArgumentParser.parse_args = original
-    raise RuntimeError(f"{handler.__name__} parsed no arguments")
-
-
-def argparse_section(title: str, parser: argparse.ArgumentParser) -> str:
-    rows = []
-    for action in parser._actions:  # argparse keeps no public list of its arguments
-        if isinstance(action, argparse._HelpAction):
-            continue
-        name = ", ".join(f"`{option}`" for option in action.option_strings) or f"`{action.dest}` (positional)"
-        if isinstance(action, argparse._StoreTrueAction):
-            kind = "switch"
-        elif action.nargs in ("+", "*"):
-            kind = f"list of {getattr(action.type, '__name__', 'str')}"
-        else:
-            kind = getattr(action.type, "__name__", "str")
-        if action.required or not action.option_strings:
-            default = "required"
-        else:
-            default = value_text(action.default)
-        rows.append([name, f"`{kind}`", f"`{cell(default)}`", cell(" ".join((action.help or "").split()))])
-    description = " ".join((parser.description or "").split("\n\n")[0].split())
-    usage = " ".join(parser.format_usage().split())
-    return f"## {title}\n\n{description}\n\n`{usage}`\n\n{table(rows)}\n"
-
-
 # ----------------------------------------------------------------------------- the page
 
 
@@ -200,6 +151,7 @@ def render() -> str:
 
     from clipft import cli
     from clipft.baseline.config import PPOConfig
+    from clipft.bench import BENCHMARKS
     from clipft.collect.config import CollectConfig, InfoConfig, MergeConfig, PushConfig, RepairConfig
     from clipft.eval.config import EvalConfig, MergeEvalConfig, ScorerConfig
     from clipft.eval.moves import MovesConfig
@@ -255,8 +207,9 @@ def render() -> str:
         (GoalConfig, "clipft goal [CONFIG.yaml] [--option=value ...]"),
     ):
         sections.append(config_section(f"clipft {cli._COMMAND_OF[config_class.__name__]}", usage, config_class))
-    for name in ("collect", "train", "eval", "ppo", "score"):
-        sections.append(argparse_section(f"clipft bench {name}", captured_parser(cli.COMMANDS["bench"], [name])))
+    for name, (config_class, _) in BENCHMARKS.items():
+        usage = f"clipft bench {name} [CONFIG.yaml] [--option=value ...]"
+        sections.append(config_section(f"clipft {cli._COMMAND_OF[config_class.__name__]}", usage, config_class))
     sections.append(
         "## clipft demo\n\nNo options: it runs `datasets/demo.yaml`, `recipes/demo.yaml` and `eval/demo.yaml`.\n"
     )

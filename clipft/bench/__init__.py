@@ -5,20 +5,35 @@ on a shared, noisy machine; the absolute figures are not comparable across runs.
 benchmark (collect, train, eval, ppo, score); what they share is in ``common``.
 """
 
-from clipft.bench.collect import bench_collect_main, measure_collect, measure_render_and_physics
+from clipft.bench.collect import BenchCollectConfig, bench_collect, measure_collect, measure_render_and_physics
 from clipft.bench.common import RateProbe
-from clipft.bench.eval import bench_eval_main, measure_eval, protocol_control_steps
-from clipft.bench.ppo import bench_ppo_main, measure_ppo
-from clipft.bench.score import bench_score_main, measure_score, synthetic_episode
-from clipft.bench.train import bench_train_main, measure_train
+from clipft.bench.eval import BenchEvalConfig, bench_eval, measure_eval, protocol_control_steps
+from clipft.bench.ppo import BenchPpoConfig, bench_ppo, measure_ppo
+from clipft.bench.score import BenchScoreConfig, bench_score, measure_score, synthetic_episode
+from clipft.bench.train import BenchTrainConfig, bench_train, measure_train
+
+BENCHMARKS = {
+    "collect": (BenchCollectConfig, bench_collect),
+    "train": (BenchTrainConfig, bench_train),
+    "eval": (BenchEvalConfig, bench_eval),
+    "ppo": (BenchPpoConfig, bench_ppo),
+    "score": (BenchScoreConfig, bench_score),
+}
+"""{name: (config dataclass, function running it)} of ``clipft bench NAME``."""
 
 __all__ = [
+    "BENCHMARKS",
+    "BenchCollectConfig",
+    "BenchEvalConfig",
+    "BenchPpoConfig",
+    "BenchScoreConfig",
+    "BenchTrainConfig",
     "RateProbe",
-    "bench_collect_main",
-    "bench_eval_main",
-    "bench_ppo_main",
-    "bench_score_main",
-    "bench_train_main",
+    "bench_collect",
+    "bench_eval",
+    "bench_ppo",
+    "bench_score",
+    "bench_train",
     "measure_collect",
     "measure_eval",
     "measure_ppo",

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import shutil
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -68,27 +68,37 @@ def measure_collect(
     }
 
 
-def bench_collect_main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="clipft bench collect", description=__doc__)
-    parser.add_argument("--task", default="drawer-open", help="task to collect (default drawer-open)")
-    parser.add_argument("--samples", type=int, default=1500, help="samples per end-to-end measurement")
-    parser.add_argument("--image-size", type=int, default=224)
-    parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
-    args = parser.parse_args(argv)
+@dataclass
+class BenchCollectConfig:
+    """Collection speed beside its render-only and physics-only bounds.
+
+    Example: clipft bench collect --samples 600
+    """
+
+    task: str = "drawer-open"
+    """Task to collect (default drawer-open)."""
+    samples: int = 1500
+    """Samples per end-to-end measurement."""
+    image_size: int = 224
+    """Camera image size in pixels (square)."""
+    json: Path | None = None
+    """Also write the figures to this JSON file."""
+
+
+def bench_collect(cfg: BenchCollectConfig) -> int:
+    """Run the benchmark, print its table (and write --json); 0 when done."""
 
     figures: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="clipft-bench-") as folder:
         figures["one_core"] = {
-            **in_one_core(measure_render_and_physics, args.task, args.image_size),
-            **in_one_core(measure_collect, args.task, args.image_size, args.samples, 1, Path(folder)),
-            "long_rollouts": in_one_core(
-                measure_collect, args.task, args.image_size, args.samples, 1, Path(folder), 1000
-            ),
+            **in_one_core(measure_render_and_physics, cfg.task, cfg.image_size),
+            **in_one_core(measure_collect, cfg.task, cfg.image_size, cfg.samples, 1, Path(folder)),
+            "long_rollouts": in_one_core(measure_collect, cfg.task, cfg.image_size, cfg.samples, 1, Path(folder), 1000),
         }
         figures["machine"] = {
-            **measure_render_and_physics(args.task, args.image_size),
-            "workers_1": measure_collect(args.task, args.image_size, args.samples, 1, Path(folder)),
-            "workers_2": measure_collect(args.task, args.image_size, args.samples, 2, Path(folder)),
+            **measure_render_and_physics(cfg.task, cfg.image_size),
+            "workers_1": measure_collect(cfg.task, cfg.image_size, cfg.samples, 1, Path(folder)),
+            "workers_2": measure_collect(cfg.task, cfg.image_size, cfg.samples, 2, Path(folder)),
         }
     one, machine = figures["one_core"], figures["machine"]
     ratios = {
@@ -105,14 +115,14 @@ def bench_collect_main(argv: list[str]) -> int:
     }
     figures["ratios"] = ratios
     figures["settings"] = {
-        "task": args.task,
-        "samples": args.samples,
-        "image_size": args.image_size,
+        "task": cfg.task,
+        "samples": cfg.samples,
+        "image_size": cfg.image_size,
         "cpus": os.cpu_count(),
     }
 
     print(
-        f"clipft bench collect: task {args.task}, {args.image_size}x{args.image_size}, {args.samples} samples per run, {os.cpu_count()} CPUs"
+        f"clipft bench collect: task {cfg.task}, {cfg.image_size}x{cfg.image_size}, {cfg.samples} samples per run, {os.cpu_count()} CPUs"
     )
     print("pinned to one core (one process):")
     print(f"  render only          {one['render_only_frames_per_s']:8.1f} frames/s")
@@ -135,6 +145,6 @@ def bench_collect_main(argv: list[str]) -> int:
     print("ratios (targets: end to end >= 0.6 x render only; --workers 2 >= 1.6 x one worker):")
     for name, value in ratios.items():
         print(f"  {name:42s} {value:5.2f}")
-    if args.json:
-        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    if cfg.json:
+        cfg.json.write_text(json.dumps(figures, indent=2) + "\n")
     return 0

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -139,36 +139,46 @@ def protocol_control_steps(trials: int = 100) -> int:
     return trials * sum(task.episode_steps for task in resolve_tasks("all"))
 
 
-def bench_eval_main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="clipft bench eval", description=measure_eval.__doc__)
-    parser.add_argument(
-        "--architectures", default="clipft-tiny-p16-112,ViT-B-32", help="comma list of open_clip architectures"
-    )
-    parser.add_argument("--task", default="drawer-open")
-    parser.add_argument("--trials", type=int, default=10, help="trials in lockstep (eval's --lockstep)")
-    parser.add_argument(
-        "--steps", type=int, default=0, help="timed control steps per measurement (0: 60 for tiny models, 10 otherwise)"
-    )
-    parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
-    parser.add_argument("--substeps", type=int, default=8, help="MetaWorld steps per control step (eval's default 8)")
-    parser.add_argument(
-        "--repeats", type=int, default=3, help="closed-loop measurements per path, alternating (rates: medians)"
-    )
-    parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
-    args = parser.parse_args(argv)
+@dataclass
+class BenchEvalConfig:
+    """Closed-loop control steps/s with a CLIP scorer (today's path and the fast path) beside render + physics and the encoder alone.
+
+    Example: clipft bench eval --architectures clipft-tiny-p16-112 --repeats 3 --json eval.json
+    """
+
+    architectures: str = "clipft-tiny-p16-112,ViT-B-32"
+    """Comma list of open_clip architectures."""
+    task: str = "drawer-open"
+    """MetaWorld task of the closed loop."""
+    trials: int = 10
+    """Trials in lockstep (eval's --lockstep)."""
+    steps: int = 0
+    """Timed control steps per measurement (0: 60 for tiny models, 10 otherwise)."""
+    threads: int = 0
+    """Torch threads (0: torch's default)."""
+    substeps: int = 8
+    """MetaWorld steps per control step (eval's default 8)."""
+    repeats: int = 3
+    """Closed-loop measurements per path, alternating (rates: medians)."""
+    json: Path | None = None
+    """Also write the figures to this JSON file."""
+
+
+def bench_eval(cfg: BenchEvalConfig) -> int:
+    """Run the benchmark, print its table (and write --json); 0 when done."""
     import torch
 
-    if args.threads:
-        torch.set_num_threads(args.threads)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
     total = protocol_control_steps()
     print(
-        f"clipft bench eval: {args.task}, {args.trials} trials in lockstep, 224x224 camera, {args.substeps} substeps, "
+        f"clipft bench eval: {cfg.task}, {cfg.trials} trials in lockstep, 224x224 camera, {cfg.substeps} substeps, "
         f"{torch.get_num_threads()} torch threads, {os.cpu_count()} CPUs"
     )
     results = []
-    for architecture in args.architectures.split(","):
-        steps = args.steps or (60 if architecture.startswith("clipft-tiny") else 10)
-        result = measure_eval(architecture, args.task, args.trials, steps, substeps=args.substeps, repeats=args.repeats)
+    for architecture in cfg.architectures.split(","):
+        steps = cfg.steps or (60 if architecture.startswith("clipft-tiny") else 10)
+        result = measure_eval(architecture, cfg.task, cfg.trials, steps, substeps=cfg.substeps, repeats=cfg.repeats)
         result["over_render_physics"] = result["control_steps_per_s"] / result["render_physics_steps_per_s"]
         result["over_encoder_only"] = result["control_steps_per_s"] / result["encoder_only_images_per_s"]
         result["protocol_hours_one_process"] = total / result["control_steps_per_s"] / 3600
@@ -197,11 +207,11 @@ def bench_eval_main(argv: list[str]) -> int:
     print(f"  Goal oracle (no rendering) {goal_rate:7.1f} steps/s: paper protocol {total / goal_rate / 60:.1f} min")
     load = results[-1]["load_average_after"]
     print(f"  load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} (over {os.cpu_count()} CPUs)")
-    if args.json:
+    if cfg.json:
         tiny = next((result for result in results if result["fast_path_view"] is not None), results[0])
         figures = {
             key: tiny[key]
             for key in ("architecture", "closed_loop_steps_per_s", "reference_steps_per_s", "speedup_vs_reference")
         }
-        args.json.write_text(json.dumps({**figures, "architectures": results}, indent=2) + "\n")
+        cfg.json.write_text(json.dumps({**figures, "architectures": results}, indent=2) + "\n")
     return 0

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -78,22 +78,36 @@ def measure_ppo(
     }
 
 
-def bench_ppo_main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="clipft bench ppo", description=measure_ppo.__doc__)
-    parser.add_argument("--envs", default="4", help="comma list of in-process environment counts, e.g. 1,4")
-    parser.add_argument("--updates", type=int, default=3, help="timed PPO updates (2,000 steps each)")
-    parser.add_argument("--epochs", type=int, default=80, help="optimisation epochs per update (paper: 80)")
-    parser.add_argument("--substeps", type=int, default=8, help="MetaWorld steps per control step (paper: 0.1 s = 8)")
-    parser.add_argument("--tasks", default="all")
-    parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
-    args = parser.parse_args(argv)
+@dataclass
+class BenchPpoConfig:
+    """PPO training steps/s (rollout and update) beside the environments' physics-only rate.
+
+    Example: clipft bench ppo --envs 1,4 --updates 3
+    """
+
+    envs: str = "4"
+    """Comma list of in-process environment counts, e.g. 1,4."""
+    updates: int = 3
+    """Timed PPO updates (2,000 steps each)."""
+    epochs: int = 80
+    """Optimisation epochs per update (paper: 80)."""
+    substeps: int = 8
+    """MetaWorld steps per control step (paper: 0.1 s = 8)."""
+    tasks: str = "all"
+    """Tasks to step (measure_ppo's tasks; all: every task)."""
+    json: Path | None = None
+    """Also write the figures to this JSON file."""
+
+
+def bench_ppo(cfg: BenchPpoConfig) -> int:
+    """Run the benchmark, print its table (and write --json); 0 when done."""
     print(
-        f"clipft bench ppo: {args.tasks}, {args.epochs} epochs per 2,000-step update, {args.substeps} MetaWorld "
+        f"clipft bench ppo: {cfg.tasks}, {cfg.epochs} epochs per 2,000-step update, {cfg.substeps} MetaWorld "
         f"steps per control step, 1 torch thread, {os.cpu_count()} CPUs (rates in control steps/s)"
     )
     results = []
-    for envs in (int(value) for value in args.envs.split(",")):
-        result = measure_ppo(envs, args.updates, args.epochs, args.tasks, substeps=args.substeps)
+    for envs in (int(value) for value in cfg.envs.split(",")):
+        result = measure_ppo(envs, cfg.updates, cfg.epochs, cfg.tasks, substeps=cfg.substeps)
         results.append(result)
         print(
             f"  {envs} envs: physics only {result['physics_only_steps_per_s']:7.1f} steps/s   "
@@ -105,6 +119,6 @@ def bench_ppo_main(argv: list[str]) -> int:
             f"  {'':7s} start-up {result['startup_s']:.1f} s; the paper's 3,000 episodes "
             f"({result['full_run_steps']:,} control steps) at this rate: {result['full_run_minutes']:.1f} min"
         )
-    if args.json:
-        args.json.write_text(json.dumps(results, indent=2) + "\n")
+    if cfg.json:
+        cfg.json.write_text(json.dumps(results, indent=2) + "\n")
     return 0

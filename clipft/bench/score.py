@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import shutil
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -103,31 +103,44 @@ def measure_score(architecture: str, frames: int, batch_size: int = 64, image_si
     }
 
 
-def bench_score_main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="clipft bench score", description=measure_score.__doc__)
-    parser.add_argument("--architectures", default="clipft-tiny-p16-112,ViT-B-32", help="comma list of architectures")
-    parser.add_argument("--frames", type=int, default=0, help="frames scored (0: 512 for tiny models, 64 otherwise)")
-    parser.add_argument("--batch-size", type=int, default=64, help="frames per model forward")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads")
-    parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
-    args = parser.parse_args(argv)
+@dataclass
+class BenchScoreConfig:
+    """Scoring speed (frames/s) beside the encoder-only rate of the same model.
+
+    Example: clipft bench score --architectures clipft-tiny-p16-112 --batch-size 64
+    """
+
+    architectures: str = "clipft-tiny-p16-112,ViT-B-32"
+    """Comma list of architectures."""
+    frames: int = 0
+    """Frames scored (0: 512 for tiny models, 64 otherwise)."""
+    batch_size: int = 64
+    """Frames per model forward."""
+    threads: int = 1
+    """Torch threads."""
+    json: Path | None = None
+    """Also write the figures to this JSON file."""
+
+
+def bench_score(cfg: BenchScoreConfig) -> int:
+    """Run the benchmark, print its table (and write --json); 0 when done."""
     import torch
 
-    torch.set_num_threads(args.threads)
+    torch.set_num_threads(cfg.threads)
     print(
-        f"clipft bench score: 224x224 camera frames, batches of {args.batch_size}, "
+        f"clipft bench score: 224x224 camera frames, batches of {cfg.batch_size}, "
         f"{torch.get_num_threads()} torch threads, {os.cpu_count()} CPUs"
     )
     results = []
-    for architecture in args.architectures.split(","):
-        frames = args.frames or (512 if architecture.startswith("clipft-tiny") else 64)
-        result = measure_score(architecture, frames, args.batch_size)
+    for architecture in cfg.architectures.split(","):
+        frames = cfg.frames or (512 if architecture.startswith("clipft-tiny") else 64)
+        result = measure_score(architecture, frames, cfg.batch_size)
         results.append(result)
         print(
             f"  {architecture:22s} encoder only {result['encoder_only_images_per_s']:7.1f} images/s   "
             f"scoring {result['scoring_frames_per_s']:7.1f} frames/s ({result['over_encoder_only']:.2f} x, target >= 0.8)   "
             f"clipft score of PNG files {result['command_frames_per_s']:7.1f} frames/s"
         )
-    if args.json:
-        args.json.write_text(json.dumps(results, indent=2) + "\n")
+    if cfg.json:
+        cfg.json.write_text(json.dumps(results, indent=2) + "\n")
     return 0

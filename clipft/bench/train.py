@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
+
+from clipft.errors import ConfigError
 
 
 def _synthetic_tasks(count: int, frames: int, image_size: int, seed: int = 0):
@@ -85,35 +87,40 @@ def measure_train(architecture: str, pairs: int, steps: int, warmup: int = 1, gr
     }
 
 
-def bench_train_main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="clipft bench train", description=measure_train.__doc__)
-    parser.add_argument(
-        "--architectures", default="clipft-tiny-p16-112,ViT-B-32", help="comma list of open_clip architectures"
-    )
-    parser.add_argument("--pairs", type=int, default=32, help="pairs per step")
-    parser.add_argument(
-        "--steps", type=int, default=0, help="timed steps per measurement (0: 20 for tiny models, 3 otherwise)"
-    )
-    parser.add_argument(
-        "--group-sizes",
-        default="0,8",
-        help="comma list of data.group_size values to measure (0: independent pairs, the paper's sampling)",
-    )
-    parser.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
-    args = parser.parse_args(argv)
+@dataclass
+class BenchTrainConfig:
+    """Pairs/s of the trainer's step beside the model-only forward+backward rate.
+
+    Example: clipft bench train --architectures clipft-tiny-p16-112 --group-sizes 0,8
+    """
+
+    architectures: str = "clipft-tiny-p16-112,ViT-B-32"
+    """Comma list of open_clip architectures."""
+    pairs: int = 32
+    """Pairs per step."""
+    steps: int = 0
+    """Timed steps per measurement (0: 20 for tiny models, 3 otherwise)."""
+    group_sizes: str = "0,8"
+    """Comma list of data.group_size values to measure (0: independent pairs, the paper's sampling)."""
+    json: Path | None = None
+    """Also write the figures to this JSON file."""
+
+
+def bench_train(cfg: BenchTrainConfig) -> int:
+    """Run the benchmark, print its table (and write --json); 0 when done."""
     import torch
 
     print(
-        f"clipft bench train: {args.pairs} pairs per step, {torch.get_num_threads()} torch threads, {os.cpu_count()} CPUs"
+        f"clipft bench train: {cfg.pairs} pairs per step, {torch.get_num_threads()} torch threads, {os.cpu_count()} CPUs"
     )
     results = []
-    group_sizes = [int(value) for value in args.group_sizes.split(",")]
-    for architecture in args.architectures.split(","):
-        steps = args.steps or (20 if architecture.startswith("clipft-tiny") else 3)
+    group_sizes = [int(value) for value in cfg.group_sizes.split(",")]
+    for architecture in cfg.architectures.split(","):
+        steps = cfg.steps or (20 if architecture.startswith("clipft-tiny") else 3)
         for group_size in group_sizes:
-            if group_size and (2 * args.pairs) % group_size:
-                raise SystemExit(f"--group-sizes: {group_size} does not divide the {2 * args.pairs} frames of a step")
-            result = measure_train(architecture, args.pairs, steps, group_size=group_size)
+            if group_size and (2 * cfg.pairs) % group_size:
+                raise ConfigError(f"--group-sizes: {group_size} does not divide the {2 * cfg.pairs} frames of a step")
+            result = measure_train(architecture, cfg.pairs, steps, group_size=group_size)
             result["ratio"] = result["pairs_per_s"] / result["model_only_pairs_per_s"]
             results.append(result)
             sampling = f"groups of {group_size}" if group_size else "pairs"
@@ -123,6 +130,6 @@ def bench_train_main(argv: list[str]) -> int:
                 f"full step {result['pairs_per_s']:7.1f} pairs/s ({result['steps_per_s']:.2f} steps/s)   "
                 f"ratio {result['ratio']:.2f} (target >= 0.9)"
             )
-    if args.json:
-        args.json.write_text(json.dumps(results, indent=2) + "\n")
+    if cfg.json:
+        cfg.json.write_text(json.dumps(results, indent=2) + "\n")
     return 0
