@@ -406,9 +406,9 @@ def _merge(argv: list[str]) -> int:
 
     args = _parse_config(MergeConfig, argv, positional="sources")
     from clipft.collect.card import write_card
-    from clipft.collect.collector import stored_rollouts
     from clipft.collect.dataset import DatasetMeta, repo_id_for
     from clipft.collect.merge import merge_datasets
+    from clipft.collect.resume import stored_rollouts
 
     if args.output.exists():
         raise SystemExit(f"error: {args.output} already exists; merge into a new folder")
@@ -429,7 +429,7 @@ def _push(argv: list[str]) -> int:
     from clipft.collect.config import PushConfig
 
     args = _parse_config(PushConfig, argv, positional="root")
-    from clipft.collect.collector import push_dataset
+    from clipft.collect.publish import push_dataset
 
     push_dataset(args.root, args.repo_id, private=args.private)
     print(f"pushed {args.root} to https://huggingface.co/datasets/{args.repo_id}")

@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 from conftest import FakeScene, FixedPolicy
 
-from clipft.collect.collector import StopRequest, episode_schedule, rollout, shard_target
 from clipft.collect.config import CollectConfig
+from clipft.collect.episodes import rollout
+from clipft.collect.parallel import shard_target
+from clipft.collect.resume import episode_schedule
+from clipft.interrupt import StopRequest
 from clipft.tasks import PAPER_TASKS
 
 

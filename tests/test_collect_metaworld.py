@@ -12,11 +12,14 @@ import numpy as np
 import pytest
 from conftest import Progress
 
-from clipft.collect.collector import StopRequest, behaviour_policy, collect, push_dataset, rollout
+from clipft.collect.collector import collect
 from clipft.collect.config import CollectConfig
 from clipft.collect.dataset import DatasetMeta, dataset_features
+from clipft.collect.episodes import behaviour_policy, rollout
+from clipft.collect.publish import push_dataset
 from clipft.collect.samples import load_samples
 from clipft.errors import ConfigError
+from clipft.interrupt import StopRequest
 from clipft.tasks import PAPER_TASKS
 
 pytestmark = pytest.mark.metaworld

@@ -267,7 +267,7 @@ def test_collect_killed_with_sigkill_resumes_to_the_uninterrupted_samples(tmp_pa
 
 
 def test_a_dataset_killed_before_its_first_episode_is_collected_from_the_start(tmp_path):
-    from clipft.collect.collector import repair_for_resume
+    from clipft.collect.resume import repair_for_resume
 
     root = build(tmp_path / "ds", episodes=[])  # created, clipft.json written, no episode saved
     inspection = inspect_dataset(root)

@@ -108,7 +108,7 @@ def collect_moves(cfg: MovesConfig, progress_factory=None) -> list[tuple[str, Pa
     import torch
     from tqdm import tqdm
 
-    from clipft.collect.collector import quiet_libraries
+    from clipft.collect.episodes import quiet_libraries
     from clipft.interrupt import StopRequest
     from clipft.scorers import load_scorer_models
 
@@ -136,8 +136,8 @@ def collect_moves(cfg: MovesConfig, progress_factory=None) -> list[tuple[str, Pa
 
 def _check_resumable(root: Path, cfg: MovesConfig) -> None:
     """Refuse an existing dataset without --resume or with other settings; repair what a kill left."""
-    from clipft.collect.collector import repair_for_resume
     from clipft.collect.dataset import CLIPFT_META, DatasetMeta
+    from clipft.collect.resume import repair_for_resume
 
     if not root.exists():
         return
@@ -161,8 +161,9 @@ def _check_resumable(root: Path, cfg: MovesConfig) -> None:
 
 def _record_task(task: TaskSpec, root: Path, cfg: MovesConfig, loaded: dict, stop, progress) -> int:
     """Append the task's missing trials to its dataset; returns the episodes it holds."""
-    from clipft.collect.collector import EpisodeWriter, stored_rollouts
     from clipft.collect.dataset import DatasetMeta, create_dataset, open_dataset
+    from clipft.collect.episodes import EpisodeWriter
+    from clipft.collect.resume import stored_rollouts
     from clipft.collect.writer import sampled_image_statistics
 
     _, stored = stored_rollouts(root)

@@ -107,8 +107,9 @@ def record(cfg: RecordConfig) -> dict:
     from lerobot.utils.import_utils import register_third_party_plugins
 
     from clipft.collect.card import write_card
-    from clipft.collect.collector import EpisodeWriter, quiet_libraries, stored_rollouts
     from clipft.collect.dataset import DatasetMeta, create_dataset, open_dataset
+    from clipft.collect.episodes import EpisodeWriter, quiet_libraries
+    from clipft.collect.resume import stored_rollouts
     from clipft.interrupt import StopRequest
     from clipft.robots.run import marker_source, resolve_goal
 

@@ -1,0 +1,121 @@
+"""Collection over ``cfg.workers`` processes: per-worker shards and their merge into one dataset."""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+from clipft.collect.config import CollectConfig
+from clipft.collect.dataset import DatasetMeta, repo_id_for
+from clipft.collect.episodes import fill_dataset, quiet_libraries
+from clipft.collect.integrity import inspect_dataset, repair_dataset
+from clipft.collect.merge import merge_datasets, recover_merge
+from clipft.collect.resume import episode_schedule, stored_rollouts
+from clipft.interrupt import StopRequest
+from clipft.tasks import TaskSpec
+from clipft.workers import run_workers
+
+SHARDS_FOLDER = ".shards"
+"""Per-worker partial datasets live in OUTPUT/.shards/<task>/ until they are merged."""
+
+
+def shard_target(total: int, index: int, count: int) -> int:
+    """Samples owned by part ``index`` of ``count`` when ``total`` is split as evenly as possible."""
+    return total // count + (1 if index < total % count else 0)
+
+
+@dataclass(frozen=True)
+class ShardJob:
+    """One worker's share of one task: fill ``root`` to ``target`` samples after the ``used`` rollouts."""
+
+    task: TaskSpec
+    root: str
+    target: int
+    used: tuple[int, ...]
+
+
+def _worker(jobs: list[ShardJob], worker: int, stop: StopRequest, report, cfg: CollectConfig) -> None:
+    """One collection process (``clipft.workers``, spawned once per run): fills its shard of every task."""
+    quiet_libraries()
+    for job in jobs:
+        if stop:
+            break
+        episodes = episode_schedule(set(job.used), cfg.shard_index_and_count(), worker, cfg.workers)
+        fill_dataset(Path(job.root), job.task, cfg, job.target, episodes, stop, report)
+
+
+def _shard_folder(cfg: CollectConfig, task: TaskSpec) -> Path:
+    return Path(cfg.output) / SHARDS_FOLDER / task.name
+
+
+def collect_parallel(
+    tasks: list[TaskSpec], cfg: CollectConfig, targets: dict[str, int], stop: StopRequest, progress
+) -> None:
+    """Collect every task with ``cfg.workers`` processes (started once), then merge each task's shards.
+
+    Worker w fills OUTPUT/.shards/<task>/worker-w for each task in turn; the shards are merged
+    into OUTPUT/<task> with LeRobot's aggregation when the workers end (normally, on an
+    interrupt, or on an error). Shards left by a killed run are merged first on --resume.
+    """
+    jobs: list[list[ShardJob]] = [[] for _ in range(cfg.workers)]
+    for task in tasks:
+        root, shard_folder = cfg.task_root(task), _shard_folder(cfg, task)
+        _merge_leftover_shards(task, root, shard_folder, targets[task.name])
+        stored, used = stored_rollouts(root)
+        remaining = targets[task.name] - stored
+        for worker in range(cfg.workers):
+            share = shard_target(max(remaining, 0), worker, cfg.workers)
+            if share:
+                shard_root = shard_folder / f"worker-{worker}"
+                jobs[worker].append(ShardJob(task, str(shard_root), share, tuple(sorted(used))))
+    if not any(jobs):
+        return
+
+    def merge_shards() -> None:
+        for task in tasks:
+            root = cfg.task_root(task)
+            _merge_leftover_shards(task, root, _shard_folder(cfg, task), targets[task.name])
+            if root.exists():  # record the run that last extended the dataset
+                meta = DatasetMeta.read(root)
+                meta.config = dataclasses.asdict(cfg)
+                meta.write(root)
+
+    run_workers(
+        _worker,
+        jobs,
+        stop,
+        progress,
+        args=(cfg,),
+        finish=merge_shards,
+        name="collection",
+        kept=f"their completed rollouts were kept in {cfg.output}",
+    )
+
+
+def _merge_leftover_shards(task: TaskSpec, root: Path, shard_folder: Path, target: int) -> None:
+    """Merge worker shards (from this or an interrupted earlier run) into ``root``.
+
+    Shards of a killed run are repaired first; shards whose rollouts ``root`` already holds
+    (a run killed after merging, before removing them) are skipped.
+    """
+    recover_merge(root)
+    if not shard_folder.exists():
+        return
+    merged = stored_rollouts(root)[1]
+    shards = []
+    for path in sorted(shard_folder.iterdir()):
+        if not (path / "meta" / "clipft.json").exists() or not any(path.glob("data/*/*.parquet")):
+            continue
+        if not inspect_dataset(path).ok and repair_dataset(path).kept_episodes == 0:
+            continue
+        samples, rollouts = stored_rollouts(path)
+        if samples and not rollouts <= merged:
+            shards.append(path)
+    if shards:
+        sources = ([root] if root.exists() else []) + shards
+        merge_datasets(sources, root, repo_id_for(task.name), samples_target=target)
+    shutil.rmtree(shard_folder)
+    if not any(shard_folder.parent.iterdir()):
+        shard_folder.parent.rmdir()
