@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from clipft.bench.common import RateProbe, in_one_core
+from clipft.bench.common import RateProbe
+from clipft.workers import call_in_process
 
 
 def measure_render_and_physics(task_name: str, image_size: int, frames: int = 300, steps: int = 3000) -> dict:
@@ -91,9 +92,11 @@ def bench_collect(cfg: BenchCollectConfig) -> int:
     figures: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="clipft-bench-") as folder:
         figures["one_core"] = {
-            **in_one_core(measure_render_and_physics, cfg.task, cfg.image_size),
-            **in_one_core(measure_collect, cfg.task, cfg.image_size, cfg.samples, 1, Path(folder)),
-            "long_rollouts": in_one_core(measure_collect, cfg.task, cfg.image_size, cfg.samples, 1, Path(folder), 1000),
+            **call_in_process(measure_render_and_physics, cfg.task, cfg.image_size, cpus={0}),
+            **call_in_process(measure_collect, cfg.task, cfg.image_size, cfg.samples, 1, Path(folder), cpus={0}),
+            "long_rollouts": call_in_process(
+                measure_collect, cfg.task, cfg.image_size, cfg.samples, 1, Path(folder), 1000, cpus={0}
+            ),
         }
         figures["machine"] = {
             **measure_render_and_physics(cfg.task, cfg.image_size),

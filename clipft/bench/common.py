@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass, field
 
@@ -34,12 +33,3 @@ class RateProbe:
         if len(self.times) < 2:
             return float("nan")
         return sum(self.counts[1:]) / (self.times[-1] - self.times[0])
-
-
-def in_one_core(function, *args) -> dict:
-    """Run ``function(*args)`` in a child process pinned to one CPU and return its result."""
-    import multiprocessing
-
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(1, initializer=os.sched_setaffinity, initargs=(0, {0})) as pool:
-        return pool.apply(function, args)
