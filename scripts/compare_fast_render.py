@@ -35,9 +35,9 @@ def main() -> int:
     from clipft.control.clip_scorer import ClipScorer
     from clipft.control.sim_world import SimWorld, fast_render_options
     from clipft.models import ModelConfig
+    from clipft.scoring import similarity_difference
     from clipft.sim.metaworld_scene import Variation
     from clipft.tasks import resolve_tasks
-    from clipft.train.loss import similarity_difference
 
     task = resolve_tasks(args.task)[0]
     pretrained = args.model if args.model.startswith("local-dir:") else ""

@@ -42,9 +42,9 @@ def main() -> int:
     from clipft.control.sim_world import SimWorld, model_view
     from clipft.models import ModelConfig
     from clipft.preprocess import normalise_images, preprocess_images
+    from clipft.scoring import similarity_difference
     from clipft.sim.metaworld_scene import Variation, narrow_frustum
     from clipft.tasks import resolve_tasks
-    from clipft.train.loss import similarity_difference
 
     task = resolve_tasks(args.task)[0]
     scorer = ClipScorer(ModelConfig(architecture=args.model), task.t1, task.t2)
