@@ -267,6 +267,29 @@ def test_record_teleoperated_episodes_into_the_collect_schema_that_plain_lerobot
     assert len(load_samples(root, ["y"])["y"]) == 80
 
 
+def test_record_resume_repairs_what_a_kill_left_of_the_newest_episode(tmp_path):
+    import os
+
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from clipft.cli import main
+    from clipft.collect.samples import load_samples
+
+    output = tmp_path / "data"
+    argv = ["record", "--robot.type=clipft_sim_arm", f"--robot.calibration_dir={tmp_path}", "--robot.image_size=64"]
+    argv += ["--teleop.type=clipft_scripted", "--task=box-rearrangement", "--realtime=false", "--image-size=32"]
+    argv += ["--episode-steps=30", f"--output={output}"]
+    assert main([*argv, "--samples=40"]) == 0
+    root = output / "box-rearrangement"
+    kept = load_samples(root, ["rollout_episode"])["rollout_episode"]
+    newest = sorted(root.glob("data/chunk-*/file-*.parquet"))[-1]
+    os.truncate(newest, newest.stat().st_size // 2)  # a kill -9 while the newest episode was written
+    assert main([*argv, "--samples=40", "--resume"]) == 0
+    samples = load_samples(root, ["rollout_episode"])["rollout_episode"]
+    assert len(samples) == 40 and len(set(kept.tolist())) >= 2
+    assert LeRobotDataset("clipft/sim-box-rearrangement", root=root).num_frames == 40
+
+
 def test_record_and_run_accept_lerobots_teleoperators_and_cameras_as_flags():
     from clipft.cli import _parse_config
     from clipft.robots.record import RecordConfig

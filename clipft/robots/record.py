@@ -109,7 +109,7 @@ def record(cfg: RecordConfig) -> dict:
     from clipft.collect.card import write_card
     from clipft.collect.dataset import DatasetMeta, create_dataset, open_dataset
     from clipft.collect.episodes import EpisodeWriter, quiet_libraries
-    from clipft.collect.resume import stored_rollouts
+    from clipft.collect.resume import repair_for_resume, stored_rollouts
     from clipft.interrupt import StopRequest
     from clipft.robots.run import marker_source, resolve_goal
 
@@ -120,6 +120,8 @@ def record(cfg: RecordConfig) -> dict:
     root = cfg.task_root(task)
     if root.exists() and not cfg.resume:
         raise ConfigError(f"{root} already holds a dataset; pass --resume to extend it, or choose another --output")
+    if root.exists():
+        repair_for_resume(root)  # what a kill -9 left of the newest episode, as clipft collect --resume does
     stored, used = stored_rollouts(root)
     markers = marker_source(cfg)
     robot = make_robot_from_config(cfg.robot)
