@@ -1,7 +1,8 @@
 """The one preprocessing of camera images, shared by training, the scorers and text accuracy.
 
 A camera image is cropped to the model's ``image_crop`` (if any), resized to the model's input
-size with PIL's bicubic filter, kept as uint8 (3, S, S), and normalised with the model's image
+size with torch's antialiased bicubic filter on uint8 (PIL's filter, to 2 grey levels, about 4x
+faster: the resize was a third of a tiny model's forward), kept as uint8 (3, S, S), and normalised with the model's image
 mean and std (open_clip's ToTensor + Normalize) just before the forward. Training frames and
 closed-loop camera images go through exactly these functions, so a scorer sees what the model
 was trained on.
@@ -31,28 +32,27 @@ def check_crop(crop, image_shape: tuple[int, int] | None = None) -> None:
         )
 
 
-def crop_and_resize(image, crop: list[int], size: int):
-    """A PIL image cropped to ``crop`` (if any), then resized to size x size with bicubic filtering."""
-    from PIL import Image
+def crop_and_resize(image, crop: list[int], size: int) -> np.ndarray:
+    """(size, size, 3) uint8: one (H, W, 3) uint8 image (an array or a PIL image) cropped to ``crop``
+    (if any), then resized with antialiased bicubic filtering."""
+    import numpy as np
 
-    if crop:
-        check_crop(crop, (image.height, image.width))
-        image = image.crop(tuple(crop))
-    if image.size != (size, size):
-        image = image.resize((size, size), Image.Resampling.BICUBIC)
-    return image
+    return preprocess_images(np.asarray(image)[None], size, crop)[0].permute(1, 2, 0).numpy()
 
 
 def preprocess_images(images: np.ndarray, size: int, crop: list[int] | None = None) -> torch.Tensor:
     """(K, H, W, 3) uint8 -> (K, 3, size, size) uint8, cropped and resized as the training data was."""
     import numpy as np
     import torch
-    from PIL import Image
+    import torch.nn.functional as functional
 
-    if images.shape[1:3] == (size, size) and not crop:
-        return torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))
-    resized = [np.asarray(crop_and_resize(Image.fromarray(image), crop or [], size)) for image in images]
-    return torch.from_numpy(np.stack(resized).transpose(0, 3, 1, 2).copy())
+    if crop:
+        check_crop(crop, images.shape[1:3])
+        images = images[:, crop[1] : crop[3], crop[0] : crop[2]]
+    pixels = torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))
+    if pixels.shape[-2:] != (size, size):
+        pixels = functional.interpolate(pixels, size=(size, size), mode="bicubic", antialias=True)
+    return pixels
 
 
 def normalise_images(images: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:

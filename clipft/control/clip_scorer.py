@@ -3,8 +3,9 @@
 Any open_clip model or checkpoint (zero-shot or fine-tuned) loads through the same code as
 training (``clipft.models``). Each
 camera image is encoded once (h[t] is kept as the next step's h[t-1]), all K images of a step go
-through one batched forward, and the two prompts are encoded once per scorer. Images get exactly the training preprocessing: PIL bicubic
-resize to the model's input size, then open_clip's normalisation.
+through one batched forward, and the two prompts are encoded once per scorer. Images get exactly the training preprocessing
+(``clipft.preprocess``): antialiased bicubic resize to the model's input size, then open_clip's
+normalisation.
 """
 
 from __future__ import annotations

@@ -89,8 +89,8 @@ class ProgressModel:
         """(N, E) image features of (N, H, W, 3) uint8 images, ``batch_size`` images per forward.
 
         The next batch is cropped and resized in a background thread while the model encodes the
-        current one (PIL's resize and torch's forward both release the GIL), as a DataLoader
-        worker would: on a tiny model the resize costs about a third of the forward.
+        current one (the resize and the forward both release the GIL), as a DataLoader
+        worker would.
         """
         if images.ndim != 4 or images.shape[-1] != 3 or images.dtype != np.uint8:
             raise ValueError(f"images must be a (N, H, W, 3) uint8 array, got {images.dtype} {images.shape}")

@@ -1,9 +1,9 @@
 """Frames of clipft datasets as in-memory tensors, the episode split, and the pair sampler.
 
-Images are decoded once and resized to the model's input size with PIL's bicubic filter,
-exactly as open_clip's validation transform does (resize, centre crop of a square image,
-to tensor), and kept as uint8; normalisation happens per batch. So a model sees the same pixels
-in training, in ``clipft eval`` and in plain open_clip.
+Images are decoded once and resized to the model's input size by ``clipft.preprocess`` (an
+antialiased bicubic filter within 2 grey levels of the PIL filter of open_clip's validation
+transform), and kept as uint8; normalisation happens per batch. So a model sees the same pixels
+in training, in ``clipft eval`` and in ``clipft score``.
 """
 
 from __future__ import annotations
@@ -76,8 +76,8 @@ def _decode(png: bytes, size: int, crop: list[int] | None = None) -> np.ndarray:
 
     from clipft.preprocess import crop_and_resize
 
-    image = crop_and_resize(Image.open(io.BytesIO(png)).convert("RGB"), crop or [], size)
-    return np.asarray(image).transpose(2, 0, 1)
+    image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+    return crop_and_resize(image, crop or [], size).transpose(2, 0, 1)
 
 
 def load_task_frames(
