@@ -29,14 +29,26 @@ def synthetic_episode(frames: int, size: int = 224, seed: int = 0) -> np.ndarray
     return episode
 
 
-def measure_score(architecture: str, frames: int, batch_size: int = 64, image_size: int = 224) -> dict:
+def _timed(work) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``work()`` (CPU: this process, every thread)."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    work()
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def measure_score(
+    architecture: str, frames: int, batch_size: int = 64, image_size: int = 224, repeats: int = 3
+) -> dict:
     """Scoring speed (frames/s) beside the encoder-only rate of the same model, in one process.
 
     Encoder only: the model's batched image forward on preprocessed, normalised inputs of
     ``batch_size`` frames. Scoring: ``ProgressModel.score_episode`` on camera frames in memory
-    (crop and bicubic resize, normalisation, forward, R1 - R2 and progress). Command:
-    ``clipft score`` of the same frames as a folder of PNGs (reading and decoding, scoring,
-    writing scores.csv, summary.json and one plot).
+    (crop and bicubic resize, normalisation, forward, R1 - R2 and progress). The two alternate
+    ``repeats`` times (which goes first alternates too); rates are medians and the ratio is the
+    median of the repeats' ratios, per wall second and per CPU second (the CPU ratio counts the
+    preprocessing thread's work, which the wall ratio hides when a second core is free).
+    Command: ``clipft score`` of the same frames as a folder of PNGs (reading and decoding,
+    scoring, writing scores.csv, summary.json and one plot).
     """
     import torch
 
@@ -61,15 +73,22 @@ def measure_score(architecture: str, frames: int, batch_size: int = 64, image_si
         )
         for start in range(0, frames, batch_size)
     ]
+
+    def encoder_only() -> None:
+        with torch.no_grad():
+            for batch in batches:
+                scorer.model.encode_image(batch)
+
     with torch.no_grad():
         scorer.model.encode_image(batches[0])  # warm-up
-        start = time.perf_counter()
-        for batch in batches:
-            scorer.model.encode_image(batch)
-    encoder_only = frames / (time.perf_counter() - start)
-    start = time.perf_counter()
-    model.score_episode(episode)
-    scoring = frames / (time.perf_counter() - start)
+    model.score_episode(episode[: 2 * batch_size])
+    encoder, scoring = [], []
+    for repeat in range(repeats):
+        order = (encoder, encoder_only), (scoring, lambda: model.score_episode(episode))
+        for times, work in order if repeat % 2 == 0 else order[::-1]:
+            times.append(_timed(work))
+    wall_ratios = [encode[0] / scored[0] for encode, scored in zip(encoder, scoring, strict=True)]
+    cpu_ratios = [encode[1] / scored[1] for encode, scored in zip(encoder, scoring, strict=True)]
 
     from PIL import Image
 
@@ -96,9 +115,11 @@ def measure_score(architecture: str, frames: int, batch_size: int = 64, image_si
         "frames": frames,
         "batch_size": batch_size,
         "camera_size": image_size,
-        "encoder_only_images_per_s": encoder_only,
-        "scoring_frames_per_s": scoring,
-        "over_encoder_only": scoring / encoder_only,
+        "repeats": repeats,
+        "encoder_only_images_per_s": frames / float(np.median([wall for wall, _ in encoder])),
+        "scoring_frames_per_s": frames / float(np.median([wall for wall, _ in scoring])),
+        "over_encoder_only": float(np.median(wall_ratios)),
+        "over_encoder_only_per_cpu_second": float(np.median(cpu_ratios)),
         "command_frames_per_s": command,
     }
 
@@ -107,7 +128,7 @@ def measure_score(architecture: str, frames: int, batch_size: int = 64, image_si
 class BenchScoreConfig:
     """Scoring speed (frames/s) beside the encoder-only rate of the same model.
 
-    Example: clipft bench score --architectures clipft-tiny-p16-112 --batch-size 64
+    Example: clipft bench score --architectures clipft-tiny-p16-112 --batch-size 64 --repeats 3
     """
 
     architectures: str = "clipft-tiny-p16-112,ViT-B-32"
@@ -118,6 +139,8 @@ class BenchScoreConfig:
     """Frames per model forward."""
     threads: int = 1
     """Torch threads."""
+    repeats: int = 3
+    """Alternating repeats of encoder-only and scoring (rates and ratio: medians)."""
     json: Path | None = None
     """Also write the figures to this JSON file."""
 
@@ -134,11 +157,12 @@ def bench_score(cfg: BenchScoreConfig) -> int:
     results = []
     for architecture in cfg.architectures.split(","):
         frames = cfg.frames or (512 if architecture.startswith("clipft-tiny") else 64)
-        result = measure_score(architecture, frames, cfg.batch_size)
+        result = measure_score(architecture, frames, cfg.batch_size, repeats=cfg.repeats)
         results.append(result)
         print(
             f"  {architecture:22s} encoder only {result['encoder_only_images_per_s']:7.1f} images/s   "
-            f"scoring {result['scoring_frames_per_s']:7.1f} frames/s ({result['over_encoder_only']:.2f} x, target >= 0.8)   "
+            f"scoring {result['scoring_frames_per_s']:7.1f} frames/s ({result['over_encoder_only']:.2f} x, "
+            f"{result['over_encoder_only_per_cpu_second']:.2f} x per CPU second, target >= 0.8)   "
             f"clipft score of PNG files {result['command_frames_per_s']:7.1f} frames/s"
         )
     if cfg.json:
