@@ -78,3 +78,25 @@ def test_clip_columns_share_a_loaded_model_and_build_clip_scorers():
     bad = EvalConfig(tasks="box-rearrangement", scorers=[ScorerConfig(kind="clip", model=ModelConfig("nope"))])
     with pytest.raises(ValueError, match="'nope' is not an open_clip architecture"):
         bad.validate()
+
+
+@dataclass
+class SeenActive:
+    images: np.ndarray
+    active: np.ndarray
+
+
+def test_retired_trials_are_not_encoded_and_get_no_signal(scorer, monkeypatch):
+    rng = np.random.default_rng(2)
+    first, second = (rng.integers(0, 256, (3, 224, 224, 3), dtype=np.uint8) for _ in range(2))
+    scorer.reset(Seen(first))
+    full = scorer.signal(Seen(second))
+    calls = []
+    original = scorer.model.encode_image
+    monkeypatch.setattr(scorer.model, "encode_image", lambda batch: calls.append(len(batch)) or original(batch))
+    scorer.reset(Seen(first))
+    active = np.array([True, False, True])
+    signal = scorer.signal(SeenActive(second, active))
+    assert calls == [3, 2]  # the retired trial's image is not encoded
+    assert signal[1] == 0.0
+    np.testing.assert_allclose(signal[active], full[active], rtol=1e-4, atol=1e-6)

@@ -99,3 +99,52 @@ def test_substeps_reach_the_state_of_as_many_full_metaworld_steps():
     np.testing.assert_allclose(ends[0][0], ends[1][0], atol=1e-9)
     np.testing.assert_allclose(ends[0][1], ends[1][1], atol=1e-9)
     assert ends[0][2] == ends[1][2] == 24
+
+
+def test_stop_at_success_retires_succeeded_trials_without_changing_the_others():
+    task = PAPER_TASKS["drawer-close"]
+    variations = [Variation(0, 0), Variation(0, 1), Variation(0, 2)]
+
+    def run(stop_at_success):
+        world = SimWorld(task, trials=3, steps=60, render=False)
+        steps = np.zeros(3, dtype=int)
+        for row, scene in enumerate(world.scenes):
+            original = scene.step
+            scene.step = lambda action, substeps, row=row, original=original: (
+                steps.__setitem__(row, steps[row] + 1) or original(action, substeps)
+            )
+        rngs = [np.random.default_rng(row) for row in range(3)]
+        try:
+            records = run_trials(
+                world,
+                GoalScorer(),
+                variations,
+                60,
+                task.success_distance,
+                ControllerConfig(),
+                rngs,
+                stop_at_success=stop_at_success,
+            )
+        finally:
+            world.close()
+        return records, steps
+
+    whole, whole_steps = run(False)
+    stopped, stopped_steps = run(True)
+    first = {
+        row: int(np.argmax(d <= task.success_distance))
+        for row, d in enumerate(whole.distance)
+        if whole.success_any[row]
+    }
+    assert len(set(first.values())) > 1  # trials succeed at different steps
+    for row in range(3):
+        if row in first:  # compared up to its first success; retired after it: not moved, not stepped
+            step = first[row]
+            np.testing.assert_array_equal(stopped.distance[row, : step + 1], whole.distance[row, : step + 1])
+            assert (stopped.distance[row, step:] == stopped.distance[row, step]).all()
+            assert stopped_steps[row] == step and whole_steps[row] == 60
+        else:  # a trial that never succeeds runs its whole episode, as without stop_at_success
+            np.testing.assert_array_equal(stopped.distance[row], whole.distance[row])
+            assert stopped_steps[row] == whole_steps[row] == 60
+    np.testing.assert_array_equal(stopped.success_any, whole.success_any)
+    assert stopped.stopped_at_success

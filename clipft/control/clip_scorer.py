@@ -48,25 +48,33 @@ class ClipScorer:
         batch = normalise_images(pixels, self.mean, self.std).to(self.device)
         return self.model.encode_image(batch).float().cpu()
 
-    def encode_observation(self, observation) -> torch.Tensor:
-        """Image features of an observation's images: taken as they are where the world rendered
-        this model's view (``observation.image_view``: its crop at its input size), else cropped
-        and resized here."""
+    def encode_observation(self, observation, rows: np.ndarray | None = None) -> torch.Tensor:
+        """Image features of an observation's images (of ``rows`` only, if given): taken as they are
+        where the world rendered this model's view (``observation.image_view``: its crop at its
+        input size), else cropped and resized here."""
         view = getattr(observation, "image_view", None)
+        images = observation.images if rows is None else observation.images[rows]
         if view is None:
-            return self.encode(observation.images)
+            return self.encode(images)
         if view.size != self.image_size or list(view.crop) != list(self.crop):
             raise ValueError(
                 f"the world rendered the view {view}, not this model's (crop {self.crop}, {self.image_size} px)"
             )
-        return self.encode_pixels(torch.from_numpy(np.ascontiguousarray(observation.images.transpose(0, 3, 1, 2))))
+        return self.encode_pixels(torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))))
 
     def reset(self, observation) -> None:
         self._before = self.encode_observation(observation)
 
     def signal(self, observation) -> np.ndarray:
-        """R1 - R2 per trial, (K,): the same numerator on every axis."""
-        now = self.encode_observation(observation)
+        """R1 - R2 per trial, (K,): the same numerator on every axis; 0 for retired trials
+        (``observation.active``), whose images are not encoded again."""
+        active = getattr(observation, "active", None)
+        if active is None:
+            now = self.encode_observation(observation)
+        else:
+            now = self._before.clone()
+            if active.any():
+                now[torch.from_numpy(active)] = self.encode_observation(observation, active)
         margin = similarity_difference(now, self._before, self.text_features)
         self._before = now
         return margin.numpy().astype(np.float64)

@@ -118,8 +118,10 @@ def run_trials(
     row of a trial whose camera image is kept every ``frame_every`` steps (``TrialRecords.frames``).
     ``on_step(step, observation, command)``: called with every observation, from the first (step 0,
     command None) to the last, and the command that led to it (recording controller moves).
-    ``stop_at_success``: end the batch once every trial has succeeded at some step (any-step
-    figures are unchanged; the last step is then not the episode's).
+    ``stop_at_success``: a trial that has succeeded at some step is retired (a world with
+    ``retire`` no longer steps or renders it, a CLIP scorer no longer encodes it) and the batch
+    ends once every trial has; any-step figures are unchanged, the last step is then not the
+    episode's, and the signal agreement counts each trial's moves up to its first success.
     """
     observation = world.reset(variations)
     if on_step is not None:
@@ -135,11 +137,15 @@ def run_trials(
     gradient_agree, gradient_count = np.zeros_like(agree), np.zeros_like(agree)
     rows = np.arange(world.trials)
     succeeded = observation.success_distance <= tolerance
+    retire = stop_at_success and hasattr(world, "retire")
     stopped_at_success = False
     for step in range(1, steps + 1):
         if stop_at_success and succeeded.all():
             stopped_at_success = True
             break
+        if retire and succeeded.any():
+            world.retire(succeeded)
+            stopped_at_success = True  # a retired trial's last step is not the episode's
         if stop:
             return None
         signal = scorer.signal(observation)

@@ -43,6 +43,9 @@ class WorldObservation:
     image_view: ImageView | None = None
     """What ``images`` show: None, the whole camera images; else a model's view of them (its crop,
     rendered at its input size), which that model takes as they are."""
+    active: np.ndarray | None = None
+    """(K,) the trials still running, when some were retired (``SimWorld.retire``): a retired
+    trial's scene is no longer stepped or rendered, its entries repeat its last observation."""
 
 
 FAST_MESH_CELL = 0.004
@@ -114,6 +117,8 @@ class SimWorld:
         self._observations = [None] * trials
         self._success = np.zeros(trials, dtype=bool)
         self._images: np.ndarray | None = None
+        self._last_images: np.ndarray | None = None
+        self._retired = np.zeros(trials, dtype=bool)
 
     @property
     def trials(self) -> int:
@@ -123,7 +128,14 @@ class SimWorld:
         for number, (scene, variation) in enumerate(zip(self.scenes, variations, strict=True)):
             self._observations[number] = scene.reset(variation)
         self._success[:] = False
+        self._retired[:] = False
+        self._images = self._last_images = None
         return self.observe()
+
+    def retire(self, rows: np.ndarray) -> None:
+        """Stop stepping and rendering the trials of ``rows`` ((K,) bool) until the next reset: a
+        trial that has succeeded (``stop_at_success``) costs nothing more."""
+        self._retired |= np.asarray(rows, dtype=bool)
 
     def observe(self) -> WorldObservation:
         observations = self._observations
@@ -145,16 +157,25 @@ class SimWorld:
             ),
             metaworld_success=self._success.copy(),
             image_view=self.view if self.render else None,
+            active=~self._retired if self._retired.any() else None,
         )
 
     def _render_all(self) -> np.ndarray:
-        if self.view is None:
-            self._images = np.stack([scene.render() for scene in self.scenes])
-            return self._images
-        images = np.empty((len(self.scenes), self._image_side, self._image_side, 3), dtype=np.uint8)
-        for scene, row in zip(self.scenes, images, strict=True):
-            scene.render(out=row)
-        self._images = images
+        """The K camera images: retired trials keep their last image, the others are rendered."""
+        keep = self._retired if self._last_images is not None else np.zeros(self.trials, dtype=bool)
+        if self.view is None and not keep.any():
+            images = np.stack([scene.render() for scene in self.scenes])
+        else:
+            if keep.any():
+                images = self._last_images.copy()
+            else:
+                images = np.empty((len(self.scenes), self._image_side, self._image_side, 3), dtype=np.uint8)
+            for row in np.flatnonzero(~keep):
+                if self.view is None:
+                    images[row] = self.scenes[row].render()
+                else:
+                    self.scenes[row].render(out=images[row])
+        self._images = self._last_images = images
         return images
 
     def snapshot(self, row: int) -> np.ndarray:
@@ -166,6 +187,8 @@ class SimWorld:
     def act(self, commands: np.ndarray) -> None:
         self._images = None
         for number, (scene, command) in enumerate(zip(self.scenes, commands, strict=True)):
+            if self._retired[number]:
+                continue
             self._observations[number], info = scene.step(scene.controller_action(command), self.substeps)
             self._success[number] = bool(info.get("success", False))
 

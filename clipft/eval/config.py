@@ -46,9 +46,10 @@ class EvalConfig:
     of the tiny model; MetaWorld tasks). Off: the whole ``image_size`` camera image, cropped and
     resized, as the training data was made (the reference path)."""
     stop_at_success: bool = False
-    """End a lockstep batch once each of its trials has succeeded at some step (clipft's, for speed:
-    the any-step figures, first-success steps and signal agreements of those steps are unchanged;
-    the last-step figures are then not measured). Off: every trial runs its whole episode."""
+    """Retire each trial at its first success (no more physics, rendering or encoding for it) and end
+    a lockstep batch once all have succeeded (clipft's, for speed: the any-step figures and
+    first-success steps are unchanged, the signal agreement counts moves up to each trial's first
+    success, the last-step figures are not measured). Off: every trial runs its whole episode."""
     substeps: int = 8
     """MetaWorld steps per control step, the command held over them. A MetaWorld step is 12.5 ms
     (frame_skip 5 x 2.5 ms); 8 gives the paper's 0.1 s control step (section 4.2), which also makes
