@@ -1,6 +1,6 @@
 # Run: clipft collect datasets/metaworld-6task.yaml --workers 2 && clipft collect-moves datasets/metaworld-6task-moves.yaml
 #      && clipft collect-moves datasets/metaworld-6task-moves-heldout.yaml && clipft train recipes/tiny-multitask.yaml
-# clipft's ~8M-parameter ViT from scratch on the six MetaWorld tasks; sized for a 2-core CPU (4,000 steps on
+# clipft's ~8M-parameter ViT from scratch on the six MetaWorld tasks; sized for a 2-core CPU (2,000 steps on
 # one thread; the run's time is in docs/results.md, Table 5).
 # The 224-px corner4 images are cropped to the region that holds every task's handle, then resized to 112 px.
 # Frame groups (not the paper's sampling): each step's 128 frames are 16 groups of 8 frames of one task, and the
@@ -40,7 +40,7 @@ data:
   - outputs/datasets/metaworld-6task-moves-heldout/door-open
   - outputs/datasets/metaworld-6task-moves-heldout/window-close
   - outputs/datasets/metaworld-6task-moves-heldout/window-open
-steps: 4000
+steps: 2000
 pairs_per_step: 64
 learning_rate: 0.0005
 weight_decay: 0.1
