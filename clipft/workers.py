@@ -4,6 +4,8 @@ Workers are spawned, not forked (EGL contexts and MuJoCo do not survive a fork).
 the decision to stop: a worker turns SIGINT/SIGTERM into the shared stop event, and also stops at
 its next safe point when its parent died, instead of running on beside the run that resumes it.
 Each worker reports progress (counts) on one queue that the parent feeds to its progress bar.
+``--workers 0`` (the default) asks for one process per available core, no more than the run has
+units of work to split (``resolve_workers``).
 """
 
 from __future__ import annotations
@@ -16,6 +18,21 @@ import time
 from collections.abc import Callable
 
 from clipft.interrupt import StopRequest
+
+
+def available_cpus() -> int:
+    """Cores this process may run on (its affinity mask where the OS has one, else all of them)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return os.cpu_count() or 1
+
+
+def resolve_workers(requested: int, units: int) -> int:
+    """The worker processes of a run: ``requested`` when given (>= 1), else (0: auto) one per
+    available core but no more than the ``units`` of work the run can split, and 1 for one unit."""
+    if requested >= 1:
+        return requested
+    return max(1, min(available_cpus(), units))
 
 
 def spawn_context():

@@ -1,4 +1,4 @@
-# Run: clipft collect datasets/metaworld-6task.yaml [--workers 2] [--resume]
+# Run: clipft collect datasets/metaworld-6task.yaml [--resume]
 # The paper's multitask data: six MetaWorld tasks, 1e5 images in all (Algorithm 1, section 4.2).
 task: all
 samples: 16667
@@ -8,4 +8,3 @@ image_size: 224
 camera: corner4
 seed: 1000
 episode_steps: 400
-workers: 1

@@ -9,7 +9,6 @@ image_size: 224
 camera: corner4
 seed: 2000
 episode_steps: 30
-workers: 1
 behaviour:
   end_tolerance: 0.03
   end_dwell_steps: 1

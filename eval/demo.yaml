@@ -8,7 +8,6 @@ steps: 0
 seed: 0
 lockstep: 5
 threads: 1
-workers: 2
 substeps: 8
 camera: corner4
 image_size: 224

@@ -1,4 +1,4 @@
-# Run: clipft baseline ppo recipes/baselines/ppo-multitask.yaml && clipft train recipes/tiny-multitask.yaml && clipft eval eval/table4.yaml --workers=2
+# Run: clipft baseline ppo recipes/baselines/ppo-multitask.yaml && clipft train recipes/tiny-multitask.yaml && clipft eval eval/table4.yaml
 # The paper's Table 4 regenerated whole on the same trials: the PPO baseline, the Goal oracle, the
 # signal-free controller and clipft's tiny fine-tuned model (its signal used within 3 cm of the handle),
 # six MetaWorld tasks x 100 trials, plus Table 5 (text accuracy) on the held-out datasets.

@@ -1,4 +1,4 @@
-# Run: clipft collect datasets/metaworld-6task.yaml --workers 2 && clipft collect-moves datasets/metaworld-6task-moves.yaml
+# Run: clipft collect datasets/metaworld-6task.yaml && clipft collect-moves datasets/metaworld-6task-moves.yaml
 #      && clipft collect-moves datasets/metaworld-6task-moves-heldout.yaml && clipft train recipes/tiny-multitask.yaml
 # clipft's ~8M-parameter ViT from scratch on the six MetaWorld tasks; sized for a 2-core CPU (4,000 steps on
 # one thread; the run's time is in docs/results.md, Table 5).

@@ -75,6 +75,14 @@ class FixedPolicy:
         return np.zeros(4, dtype=np.float32)
 
 
+@pytest.fixture(autouse=True)
+def one_core_for_auto_workers(monkeypatch):
+    """``workers: 0`` (auto) resolves as on a one-core machine, so a test runs in one process unless
+    it asks for workers: the same path on a laptop and a many-core CI runner (test_workers.py
+    checks the resolution itself)."""
+    monkeypatch.setattr("clipft.workers.available_cpus", lambda: 1)
+
+
 @pytest.fixture
 def fake_scene_factory():
     return FakeScene

@@ -28,6 +28,14 @@ def test_a_value_of_the_wrong_type_is_one_line(tmp_path, capsys, command):
     assert not output.exists()
 
 
+@pytest.mark.parametrize("command", ["collect", "eval"])
+def test_negative_workers_are_one_line(tmp_path, capsys, command):
+    output = tmp_path / "out"
+    assert main([command, "--workers", "-2", "--output", str(output)]) == 2
+    assert "workers must be >= 0 (0: one per core), got -2" in one_line_error(capsys)
+    assert not output.exists()
+
+
 def test_a_misspelled_yaml_key_names_the_key_and_the_closest_accepted(tmp_path, capsys):
     spec = tmp_path / "spec.yaml"
     spec.write_text("task: drawer-open\nsampels: 10\n")

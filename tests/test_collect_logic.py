@@ -9,7 +9,7 @@ from conftest import FakeScene, FixedPolicy
 
 from clipft.collect.config import CollectConfig
 from clipft.collect.episodes import rollout
-from clipft.collect.parallel import shard_target
+from clipft.collect.parallel import rollout_units, shard_target
 from clipft.collect.resume import episode_schedule
 from clipft.interrupt import StopRequest
 from clipft.tasks import PAPER_TASKS
@@ -124,3 +124,10 @@ def test_image_statistics_use_evenly_spaced_frames_and_are_restored(monkeypatch)
     assert seen["observation.image"] == ["frame-0.png", "frame-25.png", "frame-50.png", "frame-74.png", "frame-99.png"]
     assert seen["y"] is values
     assert lerobot_dataset.compute_episode_stats is recorder
+
+
+def test_collection_units_are_the_fewest_rollouts_the_tasks_need():
+    assert rollout_units([260], 300) == 1  # fits in one rollout: one process
+    assert rollout_units([301], 300) == 2
+    assert rollout_units([150] * 6, 300) == 6
+    assert rollout_units([0, -4], 300) == 0  # complete (or over) already

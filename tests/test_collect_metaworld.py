@@ -286,6 +286,28 @@ def test_push_to_hub_goes_up_to_the_upload(tmp_path, monkeypatch):
     assert "open a drawer with a drawer handle" in dict(calls)["card"]["text"]
 
 
+def test_a_resume_on_one_worker_merges_the_shards_a_killed_parallel_run_left(tmp_path):
+    from clipft.collect.resume import check_resumable
+
+    shard = collect(
+        CollectConfig(task="drawer-open", samples=20, output=str(tmp_path / "shard"), **SMALL),
+        progress_factory=Progress(),
+    )[0]
+    left = set(np.unique(load_samples(shard.root, ["rollout_episode"])["rollout_episode"]))
+    output = tmp_path / "out"
+    (output / ".shards" / "drawer-open").mkdir(parents=True)
+    shard.root.rename(output / ".shards" / "drawer-open" / "worker-1")  # what a kill -9 of --workers 2 leaves
+    cfg = CollectConfig(task="drawer-open", samples=40, output=str(output), resume=True, **SMALL)
+    result = collect(cfg, progress_factory=Progress())[0]  # auto: 20 samples left, one rollout, one worker
+    assert result.complete and load(result.root, "drawer-open").num_frames == 40
+    assert not (output / ".shards").exists()
+    episodes = load_samples(result.root, ["rollout_episode"])["rollout_episode"].reshape(-1)
+    assert set(np.unique(episodes[:20])) == left and not set(np.unique(episodes[20:])) & left
+    meta = DatasetMeta.read(result.root)
+    assert meta.config["workers"] == 1  # the count that ran, not 0
+    check_resumable(result.root, PAPER_TASKS["drawer-open"], CollectConfig(**{**cfg.__dict__, "workers": 4}))
+
+
 def test_interrupted_workers_keep_their_rollouts_and_resume(tmp_path):
     cfg = CollectConfig(task="drawer-open", samples=400, output=str(tmp_path), workers=2, **SMALL)
     interrupt = Progress(on_update=lambda updates: updates == 1 and os.kill(os.getpid(), signal.SIGINT))

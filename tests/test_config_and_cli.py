@@ -29,7 +29,7 @@ def test_defaults_validate(tmp_path):
         ({"image_size": 8}, "between 32 and 1024"),
         ({"image_size": 4096}, "between 32 and 1024"),
         ({"camera": "front"}, "corner4"),
-        ({"workers": 0}, "--workers"),
+        ({"workers": -1}, "--workers must be >= 0"),
         ({"shard": "2/2"}, "0 <= i < N"),
         ({"shard": "half"}, "i/N"),
         ({"episode_steps": 0}, "--episode-steps"),

@@ -120,6 +120,17 @@ def test_interrupted_eval_keeps_finished_trials_and_resumes(tmp_path):
     assert resumed["complete"] and len(lines) == 4 and lines[:2] == kept
 
 
+def test_a_resume_with_another_worker_count_is_not_refused(tmp_path):
+    config = suite(tmp_path / "run", scorers=[ScorerConfig()], trials=2)  # one lockstep batch
+    evaluate(config, progress_factory=Progress())
+    assert "workers: 0" in (tmp_path / "run" / "config.yaml").read_text()  # auto, not this machine's count
+    kept = (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()
+    config.trials, config.workers, config.resume = 4, 3, True
+    resumed = evaluate(config, progress_factory=Progress())
+    lines = (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()
+    assert resumed["complete"] and len(lines) == 4 and lines[:2] == kept
+
+
 def test_bad_suites_fail_before_any_trial(tmp_path, heldout):
     import shutil
 

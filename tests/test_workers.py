@@ -4,8 +4,9 @@ import os
 
 import pytest
 
+from clipft import workers
 from clipft.interrupt import StopRequest
-from clipft.workers import call_in_process, run_workers, stop_event
+from clipft.workers import available_cpus, call_in_process, resolve_workers, run_workers, stop_event
 
 
 class Counts:
@@ -71,3 +72,15 @@ def test_a_worker_sees_the_parents_stop_and_a_failed_worker_is_named_after_finis
 def test_call_in_process_returns_the_childs_answer_pinned_to_the_cpus():
     assert call_in_process(_affinity, cpus={0}) == [0]
     assert call_in_process(sorted, [3, 1, 2]) == [1, 2, 3]
+
+
+def test_auto_workers_are_the_cores_up_to_the_units_of_work(monkeypatch):
+    monkeypatch.setattr(workers, "available_cpus", available_cpus)  # conftest pins auto to one core
+    monkeypatch.setattr(os, "cpu_count", lambda: 64)
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 2, 5}, raising=False)  # the mask wins
+    assert [resolve_workers(0, units) for units in (0, 1, 2, 3, 50)] == [1, 1, 2, 3, 3]
+    assert resolve_workers(2, 1) == 2 and resolve_workers(5, 50) == 5  # an explicit count is kept
+    monkeypatch.delattr(os, "sched_getaffinity", raising=False)  # e.g. macOS
+    assert resolve_workers(0, 100) == 64 and resolve_workers(0, 50) == 50 and resolve_workers(0, 1) == 1
+    monkeypatch.setattr(os, "cpu_count", lambda: None)
+    assert resolve_workers(0, 50) == 1

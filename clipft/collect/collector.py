@@ -13,6 +13,7 @@ a kill (kill -9, out of memory, power cut) loses at most that rollout and the on
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,13 +22,13 @@ from clipft.collect.config import CollectConfig
 from clipft.collect.dataset import CLIPFT_META, DatasetMeta
 from clipft.collect.episodes import fill_dataset, quiet_libraries
 from clipft.collect.merge import recover_merge
-from clipft.collect.parallel import collect_parallel, shard_target
+from clipft.collect.parallel import collect_parallel, merge_leftover_shards, rollout_units, shard_target
 from clipft.collect.publish import push_dataset
 from clipft.collect.resume import check_resumable, episode_schedule, repair_for_resume, stored_rollouts
 from clipft.errors import ConfigError
 from clipft.interrupt import StopRequest
 from clipft.tasks import TaskSpec
-from clipft.workers import stop_event
+from clipft.workers import resolve_workers, stop_event
 
 
 @dataclass
@@ -64,7 +65,11 @@ def collect(cfg: CollectConfig, progress_factory=None) -> list[TaskResult]:
 
     results = []
     targets = {task.name: shard_target(cfg.samples, shard_index, shard_count) for task in tasks}
+    for task in tasks:
+        merge_leftover_shards(task, cfg, targets[task.name])  # left by a killed run with workers
     already = {task.name: stored_rollouts(cfg.task_root(task))[0] for task in tasks}
+    units = rollout_units([targets[name] - already[name] for name in targets], cfg.episode_steps)
+    cfg = dataclasses.replace(cfg, workers=resolve_workers(cfg.workers, units))  # recorded in meta/clipft.json
     total = sum(targets.values())
     factory = progress_factory or (lambda **kwargs: tqdm(**kwargs))
     with StopRequest(stop_event() if cfg.workers > 1 else None) as stop:
@@ -83,7 +88,7 @@ def collect(cfg: CollectConfig, progress_factory=None) -> list[TaskResult]:
                 if stop:
                     break
                 root = cfg.task_root(task)
-                progress.set_postfix_str(task.name)
+                progress.set_postfix_str(f"{task.name}, 1 worker")
                 _, used = stored_rollouts(root)
                 episodes = episode_schedule(used, (shard_index, shard_count), 0, 1)
                 fill_dataset(root, task, cfg, targets[task.name], episodes, stop, progress.update)

@@ -72,8 +72,11 @@ class CollectConfig:
     """Control steps per behaviour rollout (each rollout is one LeRobot episode)."""
     image_stats_frames: int = 10
     """Frames per episode from which LeRobot's per-channel image statistics are computed (LeRobot samples up to 100, about 40 percent of collection time on a CPU)."""
-    workers: int = 1
-    """Processes collecting in parallel; their shards are merged into one dataset per task."""
+    workers: int = 0
+    """Processes collecting in parallel, their shards merged into one dataset per task. 0: one per
+    available core, at most one per rollout's worth (episode_steps samples) the run still needs, so one
+    for a run that fits in one rollout. Which rollouts are stored depends on the count: give the same
+    number to repeat a dataset exactly."""
     shard: str = "0/1"
     """'i/N': this machine's part (0 <= i < N) of a job split over N machines; merge the outputs with `clipft merge`."""
     resume: bool = False
@@ -117,8 +120,8 @@ class CollectConfig:
             raise ConfigError(f"--episode-steps must be >= 1, got {self.episode_steps}")
         if self.image_stats_frames < 1:
             raise ConfigError(f"--image-stats-frames must be >= 1, got {self.image_stats_frames}")
-        if self.workers < 1:
-            raise ConfigError(f"--workers must be >= 1, got {self.workers}")
+        if self.workers < 0:
+            raise ConfigError(f"--workers must be >= 0 (0: one per core), got {self.workers}")
         self.shard_index_and_count()
         self.behaviour.validate()
         check_writable(Path(self.output))

@@ -26,6 +26,12 @@ def shard_target(total: int, index: int, count: int) -> int:
     return total // count + (1 if index < total % count else 0)
 
 
+def rollout_units(remaining: list[int], episode_steps: int) -> int:
+    """Units of work a run can split over workers: the fewest rollouts that the ``remaining`` samples
+    of its tasks need (a rollout gives at most one sample per step)."""
+    return sum(-(-max(count, 0) // episode_steps) for count in remaining)
+
+
 @dataclass(frozen=True)
 class ShardJob:
     """One worker's share of one task: fill ``root`` to ``target`` samples after the ``used`` rollouts."""
@@ -57,12 +63,11 @@ def collect_parallel(
 
     Worker w fills OUTPUT/.shards/<task>/worker-w for each task in turn; the shards are merged
     into OUTPUT/<task> with LeRobot's aggregation when the workers end (normally, on an
-    interrupt, or on an error). Shards left by a killed run are merged first on --resume.
+    interrupt, or on an error). Shards left by a killed run were merged before (``collect``).
     """
     jobs: list[list[ShardJob]] = [[] for _ in range(cfg.workers)]
     for task in tasks:
         root, shard_folder = cfg.task_root(task), _shard_folder(cfg, task)
-        _merge_leftover_shards(task, root, shard_folder, targets[task.name])
         stored, used = stored_rollouts(root)
         remaining = targets[task.name] - stored
         for worker in range(cfg.workers):
@@ -76,7 +81,7 @@ def collect_parallel(
     def merge_shards() -> None:
         for task in tasks:
             root = cfg.task_root(task)
-            _merge_leftover_shards(task, root, _shard_folder(cfg, task), targets[task.name])
+            merge_leftover_shards(task, cfg, targets[task.name])
             if root.exists():  # record the run that last extended the dataset
                 meta = DatasetMeta.read(root)
                 meta.config = dataclasses.asdict(cfg)
@@ -94,12 +99,14 @@ def collect_parallel(
     )
 
 
-def _merge_leftover_shards(task: TaskSpec, root: Path, shard_folder: Path, target: int) -> None:
-    """Merge worker shards (from this or an interrupted earlier run) into ``root``.
+def merge_leftover_shards(task: TaskSpec, cfg: CollectConfig, target: int) -> None:
+    """Merge worker shards (from this or an interrupted earlier run) into OUTPUT/<task>, whatever
+    the worker count of this run (a resume may run on fewer workers than the run that was killed).
 
-    Shards of a killed run are repaired first; shards whose rollouts ``root`` already holds
+    Shards of a killed run are repaired first; shards whose rollouts the dataset already holds
     (a run killed after merging, before removing them) are skipped.
     """
+    root, shard_folder = cfg.task_root(task), _shard_folder(cfg, task)
     recover_merge(root)
     if not shard_folder.exists():
         return

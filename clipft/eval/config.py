@@ -65,13 +65,14 @@ class EvalConfig:
     """Run folder: results.json, table.md, CSV, episodes.jsonl, config.yaml, plots."""
     resume: bool = False
     """Keep finished trials of an interrupted run in ``output`` and run the rest."""
-    workers: int = 1
-    """Processes running trials in parallel (lockstep batches are dealt out to them)."""
+    workers: int = 0
+    """Processes running trials in parallel (lockstep batches are dealt out to them, one torch thread
+    each). 0: one per available core, at most one per lockstep batch still to run (one for one batch)."""
     shard: str = "0/1"
     """Run only trials k with k mod N == i (i/N), e.g. one shard per machine; join the shards' output
     folders with clipft merge-eval."""
     threads: int = 0
-    """torch intra-op threads of the CLIP scorers (0: torch's default; each --workers process uses 1).
+    """torch intra-op threads of the CLIP scorers (0: torch's default; with more than one worker, each uses 1).
     On a machine shared with other jobs, 1 avoids oversubscribed cores."""
     record_in_model_card: bool = True
     """Add the tables to the model card of every clipft export scored (export/evaluations/)."""
@@ -105,8 +106,10 @@ class EvalConfig:
                 )
         if self.threads < 0:
             raise ConfigError(f"threads must be >= 0, got {self.threads}")
-        if self.workers < 1 or self.gif_every < 1:
-            raise ConfigError(f"workers and gif_every must be >= 1, got {self.workers} and {self.gif_every}")
+        if self.workers < 0:
+            raise ConfigError(f"workers must be >= 0 (0: one per core), got {self.workers}")
+        if self.gif_every < 1:
+            raise ConfigError(f"gif_every must be >= 1, got {self.gif_every}")
         self.shard_index_and_count()
         self.controller.validate()
 

@@ -31,7 +31,7 @@ from clipft.eval.text_accuracy import check_text_accuracy_datasets, text_accurac
 from clipft.interrupt import StopRequest
 from clipft.scorers import check_column_policies, load_scorer_models
 from clipft.tasks import resolve_tasks
-from clipft.workers import stop_event
+from clipft.workers import resolve_workers, stop_event
 
 
 def prepare_output(cfg: EvalConfig) -> Path:
@@ -92,6 +92,8 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
     absorb_worker_records(output, episodes_path)  # left by a killed parallel run
     repair_records(episodes_path)
     batches = plan_batches(cfg, tasks, done_trials(episodes_path))
+    # config.yaml keeps the requested count (0: auto) so that a repeat fits its own machine
+    cfg = dataclasses.replace(cfg, workers=resolve_workers(cfg.workers, len(batches)))
 
     from tqdm import tqdm
 
@@ -100,6 +102,7 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
         total=total, initial=total - sum(len(b.trials) for b in batches), unit="trial", desc="eval"
     )
     parallel = cfg.workers > 1 and len(batches) > 1
+    progress.set_postfix_str(f"{cfg.workers if parallel else 1} worker(s)")
     with StopRequest(stop_event() if parallel else None) as stop:
         if parallel:
             run_parallel(cfg, batches, episodes_path, stop, progress)
