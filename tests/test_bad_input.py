@@ -36,6 +36,14 @@ def test_negative_workers_are_one_line(tmp_path, capsys, command):
     assert not output.exists()
 
 
+def test_a_view_crop_outside_the_camera_image_is_one_line(tmp_path, capsys):
+    output = tmp_path / "out"
+    argv = ["collect", "--view-size", "112", "--view-crop", "[0,0,230,100]", "--output", str(output)]
+    assert main(argv) == 2
+    assert "--view-crop [0, 0, 230, 100] must be [left, top, right, bottom] inside" in one_line_error(capsys)
+    assert not output.exists()
+
+
 def test_a_misspelled_yaml_key_names_the_key_and_the_closest_accepted(tmp_path, capsys):
     spec = tmp_path / "spec.yaml"
     spec.write_text("task: drawer-open\nsampels: 10\n")

@@ -130,6 +130,51 @@ def test_stored_images_are_what_the_renderer_shows(six_task_datasets, tmp_path):
     scene.close()
 
 
+def test_a_view_dataset_stores_what_the_eval_fast_path_renders_and_trains_as_it_is(tmp_path):
+    from types import SimpleNamespace
+
+    import pyarrow.parquet as parquet
+
+    from clipft.control.sim_world import fast_render_options
+    from clipft.sim.scenes import make_scene
+    from clipft.train.data import _decode, load_task_frames
+
+    crop = [56, 28, 224, 196]
+    cfg = CollectConfig(
+        task="drawer-open", samples=20, output=str(tmp_path), view_size=32, view_crop=crop, episode_steps=300
+    )
+    result = collect(cfg, progress_factory=Progress())[0]
+    dataset = load(result.root, "drawer-open")
+    assert dataset.num_frames == 20 and tuple(dataset[0]["observation.image"].shape) == (3, 32, 32)
+    meta = DatasetMeta.read(result.root)
+    assert (meta.image_size, meta.view_size, meta.view_crop, meta.stored_size()) == (224, 32, crop, 32)
+    assert "32x32, crop [56, 28, 224, 196] of the 224-px camera image" in (result.root / "README.md").read_text()
+
+    # the images are those eval's fast path renders for a 32-px model with this crop
+    scorer = SimpleNamespace(needs_images=True, image_size=32, crop=crop)
+    task = PAPER_TASKS["drawer-open"]
+    scene = make_scene(task, cfg.camera, 224, cfg.episode_steps, **fast_render_options(True, scorer, 224))
+    episode = int(dataset[0]["rollout_episode"])
+    replay = rollout(scene, behaviour_policy(task, cfg, episode), task, cfg, episode, StopRequest())
+    for index, frame in zip(range(5), replay, strict=False):
+        image = (dataset[index]["observation.image"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+        np.testing.assert_array_equal(image, frame["observation.image"])
+    scene.close()
+
+    # training takes them as they are, for a 32-px model with no crop or the view's crop; others are refused
+    first = sorted((result.root / "data").glob("chunk-*/file-*.parquet"))[0]
+    png = parquet.read_table(first, columns=["observation.image"]).column(0).to_pylist()[0]["bytes"]
+    for model_crop in (None, crop):
+        (frames,) = load_task_frames([str(result.root)], 32, crop=model_crop)
+        assert tuple(frames.images.shape) == (20, 3, 32, 32)
+        np.testing.assert_array_equal(frames.images[0].numpy(), _decode(png, 32))
+    for size, model_crop in ((64, None), (32, [0, 0, 224, 224])):
+        with pytest.raises(ConfigError, match="already a model's view"):
+            load_task_frames([str(result.root)], size, crop=model_crop)
+    with pytest.raises(ConfigError, match="--view-size"):
+        collect(CollectConfig(**{**cfg.__dict__, "view_size": 64, "resume": True}), progress_factory=Progress())
+
+
 def test_interrupted_run_resumes_to_exactly_m_with_the_same_samples(tmp_path):
     samples = 260
     reference = collect(

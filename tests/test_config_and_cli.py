@@ -34,12 +34,28 @@ def test_defaults_validate(tmp_path):
         ({"shard": "half"}, "i/N"),
         ({"episode_steps": 0}, "--episode-steps"),
         ({"task": "drawer-opne"}, "valid tasks"),
+        ({"view_size": 16}, "--view-size must be 0 .* or between 32 and --image-size 224"),
+        ({"view_size": 300}, "--view-size must be 0"),
+        (
+            {"view_size": 112, "view_crop": [0, 0, 300, 100]},
+            r"--view-crop \[0, 0, 300, 100\] must be .* inside the 224-px",
+        ),
+        ({"view_size": 112, "view_crop": [60, 0, 50, 100]}, "left < right"),
+        ({"view_size": 112, "view_crop": [0, 0, 100]}, "--view-crop"),
+        ({"view_crop": [0, 0, 100, 100]}, "--view-crop needs --view-size"),
+        ({"view_size": 112, "task": "box-rearrangement"}, "box-rearrangement render the whole camera image only"),
     ],
 )
 def test_bad_values_are_named_with_what_is_accepted(tmp_path, change, message):
     cfg = CollectConfig(output=str(tmp_path / "out"), **change)
     with pytest.raises(ValueError, match=message):
         cfg.validate()
+
+
+def test_view_flags_parse_from_the_command_line():
+    cfg = _parse_config(CollectConfig, ["--view-size", "112", "--view-crop", "[56,28,224,196]"])
+    assert (cfg.view_size, cfg.view_crop, cfg.stored_size()) == (112, [56, 28, 224, 196], 112)
+    assert CollectConfig().stored_size() == 224
 
 
 def test_unwritable_output_is_an_error(tmp_path):

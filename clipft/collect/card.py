@@ -39,6 +39,9 @@ def write_card(root: Path, meta: DatasetMeta, total_frames: int, total_episodes:
     rearrange = meta.task in REARRANGE_TASKS
     docs = {**FEATURE_DOCS, **REARRANGE_FEATURE_DOCS} if rearrange else FEATURE_DOCS
     feature_rows = "\n".join(f"| `{key}` | {doc} |" for key, doc in docs.items())
+    view_flags = ""
+    if meta.view_size:
+        view_flags = f" --view-size {meta.view_size}" + (f" --view-crop '{meta.view_crop}'" if meta.view_crop else "")
     source = "clipft's simulated twin of the paper's real-robot task" if rearrange else "MetaWorld's"
     spread = coverage_of(samples)
     coverage_rows = "\n".join(
@@ -74,7 +77,7 @@ with y = -||target - object||.
 | T1 (instruction) | {meta.t1} |
 | T2 (opposite) | {meta.t2} |
 | delta_y | {meta.delta_y} m |
-| camera / image size | {meta.camera} / {meta.image_size}x{meta.image_size} |
+| camera / image size | {meta.camera} / {meta.describe_images()} |
 | success rule | handle within {meta.success_distance} m of its target along axes {meta.success_axes} |
 | samples / episodes | {total_frames} / {total_episodes} |
 | samples moving towards / away from the goal | {towards_count} / {len(y) - towards_count} |
@@ -106,7 +109,7 @@ clipft's metadata (texts, threshold, camera, seeds, the resolved collection conf
 |---|---|
 {feature_rows}
 
-Reproduce: `clipft collect --task {meta.task} --samples {meta.samples_target} --threshold {meta.delta_y} --camera {meta.camera} --image-size {meta.image_size} --seed {meta.seed}`
+Reproduce: `clipft collect --task {meta.task} --samples {meta.samples_target} --threshold {meta.delta_y} --camera {meta.camera} --image-size {meta.image_size} --seed {meta.seed}{view_flags}`
 """
     path = root / "README.md"
     path.write_text(card)
@@ -133,7 +136,7 @@ def summarise(root: Path) -> str:
         f"{int(samples['success'].sum())} at success",
         f"  both directions present in {spread.bins_with_both_directions}/{len(spread.towards_per_bin)} equal-width bins of y; "
         f"towards per bin {spread.towards_per_bin}, away per bin {spread.away_per_bin}",
-        f"  camera {meta.camera}, {meta.image_size}x{meta.image_size}; seed {meta.seed}; clipft {meta.clipft_version}",
+        f"  camera {meta.camera}, {meta.describe_images()}; seed {meta.seed}; clipft {meta.clipft_version}",
         "  features: "
         + ", ".join(f"{key} {tuple(value.shape)}" for key, value in first.items() if hasattr(value, "shape")),
         f"  card: {root / 'README.md'}; y histogram: {root / 'y_histogram.png'}",

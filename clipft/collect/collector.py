@@ -20,7 +20,7 @@ from pathlib import Path
 from clipft.collect.card import write_card
 from clipft.collect.config import CollectConfig
 from clipft.collect.dataset import CLIPFT_META, DatasetMeta
-from clipft.collect.episodes import fill_dataset, quiet_libraries
+from clipft.collect.episodes import collection_scene, fill_dataset, quiet_libraries
 from clipft.collect.merge import recover_merge
 from clipft.collect.parallel import collect_parallel, merge_leftover_shards, rollout_units, shard_target
 from clipft.collect.publish import push_dataset
@@ -118,9 +118,7 @@ def _check_tasks_exist(tasks: list[TaskSpec]) -> None:
 
 def _check_render_backend(task: TaskSpec, cfg: CollectConfig) -> None:
     """Open (and close) one renderer before anything is written, so a missing GL fails first."""
-    from clipft.sim.scenes import make_scene
-
-    scene = make_scene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps)
+    scene = collection_scene(task, cfg)
     try:
         scene.open_renderer()
     finally:

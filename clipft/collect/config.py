@@ -66,6 +66,14 @@ class CollectConfig:
     """Square image side in pixels."""
     camera: Camera = "corner4"
     """MetaWorld camera (corner* images are flipped upright)."""
+    view_size: int = 0
+    """Store each image as one model sees it, rendered straight at this input size: ``view_crop`` of
+    the ``image_size`` camera image, with simplified meshes (as ``clipft eval``'s fast_render), so a
+    model of this size trains on the images as they are. 0: the whole camera image at ``image_size``
+    (every dataset before it). MetaWorld tasks only."""
+    view_crop: list[int] = field(default_factory=list)
+    """With view_size: [left, top, right, bottom], the region of the ``image_size`` camera image (in
+    its pixels) stored, as a model's image_crop; empty: all of it."""
     seed: int = 1000
     """Base seed: rollout e uses variation (e mod 50) of MT1(seed + floor(e / 50)). Evaluation starts at seed 0, so the default keeps collection variations disjoint from it."""
     episode_steps: int = 400
@@ -101,6 +109,32 @@ class CollectConfig:
     def task_root(self, task: TaskSpec) -> Path:
         return Path(self.output) / task.name
 
+    def stored_size(self) -> int:
+        """Side of the stored images: the view's size, else the camera image's."""
+        return self.view_size or self.image_size
+
+    def check_view(self) -> None:
+        """``view_size`` and ``view_crop``: a size the camera image can give, a crop inside it, a task
+        whose scene renders views."""
+        if self.view_size and not MIN_IMAGE_SIZE <= self.view_size <= self.image_size:
+            raise ConfigError(
+                f"--view-size must be 0 (the whole camera image) or between {MIN_IMAGE_SIZE} and --image-size "
+                f"{self.image_size} pixels, got {self.view_size}"
+            )
+        if self.view_crop and not self.view_size:
+            raise ConfigError("--view-crop needs --view-size, the input size of the model that sees the crop")
+        crop, side = self.view_crop, self.image_size
+        if crop and (len(crop) != 4 or not (0 <= crop[0] < crop[2] <= side and 0 <= crop[1] < crop[3] <= side)):
+            raise ConfigError(
+                f"--view-crop {list(crop)} must be [left, top, right, bottom] inside the {side}-px camera image "
+                f"(0 <= left < right <= {side}, 0 <= top < bottom <= {side}), or [] for all of it"
+            )
+        others = [task.name for task in self.tasks() if task.simulator != "metaworld"] if self.view_size else []
+        if others:
+            raise ConfigError(
+                f"--view-size: {', '.join(others)} render the whole camera image only (MetaWorld tasks render views)"
+            )
+
     def validate(self) -> None:
         """Check every value before anything is written; raise ConfigError (or TaskError) saying what is accepted."""
         self.tasks()
@@ -112,6 +146,7 @@ class CollectConfig:
             raise ConfigError(
                 f"--image-size must be between {MIN_IMAGE_SIZE} and {MAX_IMAGE_SIZE} pixels, got {self.image_size}"
             )
+        self.check_view()
         if self.camera not in Camera.__args__:
             raise ConfigError(
                 f"--camera {self.camera!r} is not a MetaWorld camera; use one of {', '.join(Camera.__args__)}"

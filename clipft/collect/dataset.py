@@ -143,6 +143,12 @@ class DatasetMeta:
     control step of closed-loop trials, the controller's own moves (``clipft collect-moves``)."""
     config: dict = field(default_factory=dict)
     """The resolved collection config that produced (or last extended) the dataset."""
+    view_size: int = 0
+    """0: the images are the whole ``image_size`` camera image. Else they are already a model's view
+    of it, ``view_crop`` rendered at ``view_size`` (``clipft collect --view-size``): a model of that
+    input size takes them as they are, with no crop or resize."""
+    view_crop: list[int] = field(default_factory=list)
+    """With view_size: the region of the camera image the images show (empty: all of it)."""
 
     @staticmethod
     def for_task(task: TaskSpec, config) -> DatasetMeta:
@@ -158,7 +164,21 @@ class DatasetMeta:
             success_axes=list(task.success_axes),
             seed=config.seed,
             samples_target=config.samples,
+            view_size=getattr(config, "view_size", 0),
+            view_crop=list(getattr(config, "view_crop", None) or []),
         )
+
+    def stored_size(self) -> int:
+        """Side of the stored images: the view's size, else the camera image's."""
+        return self.view_size or self.image_size
+
+    def describe_images(self) -> str:
+        """The stored images in words, e.g. '224x224' or '112x112, crop [56, 28, 224, 196] of the 224-px camera image'."""
+        size = f"{self.stored_size()}x{self.stored_size()}"
+        if not self.view_size:
+            return size
+        region = f"crop {self.view_crop}" if self.view_crop else "all"
+        return f"{size}, {region} of the {self.image_size}-px camera image (a model's view)"
 
     def write(self, root: Path) -> None:
         path = root / CLIPFT_META

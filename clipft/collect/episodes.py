@@ -136,6 +136,19 @@ class EpisodeWriter:
             raise RuntimeError("saving an episode failed") from self.error
 
 
+def collection_scene(task: TaskSpec, cfg: CollectConfig):
+    """The scene a collection renders: the whole camera image, or with ``view_size`` only a model's
+    view of it (its crop, straight at its input size, meshes simplified as on eval's fast path)."""
+    from clipft.sim.metaworld_scene import FAST_MESH_CELL, ImageView
+    from clipft.sim.scenes import make_scene
+
+    options = {}
+    if cfg.view_size:
+        view = ImageView(camera_size=cfg.image_size, crop=tuple(cfg.view_crop), size=cfg.view_size)
+        options = {"view": view, "mesh_cell": FAST_MESH_CELL}
+    return make_scene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps, **options)
+
+
 def fill_dataset(
     root: Path,
     task: TaskSpec,
@@ -151,14 +164,12 @@ def fill_dataset(
     (the rollout in progress is dropped; resuming re-runs it from its seed). Returns the
     number of samples in the dataset.
     """
-    from clipft.sim.scenes import make_scene
-
     stored, _ = stored_rollouts(root)
     if stored >= target:
         return stored
-    scene = make_scene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps)
+    scene = collection_scene(task, cfg)
     created = not root.exists()
-    dataset = create_dataset(root, task, cfg.image_size) if created else open_dataset(root, task)
+    dataset = create_dataset(root, task, cfg.stored_size()) if created else open_dataset(root, task)
     meta = DatasetMeta.read(root) if (root / "meta" / "clipft.json").exists() else DatasetMeta.for_task(task, cfg)
     meta.config = dataclasses.asdict(cfg)
     meta.samples_target = target

@@ -317,7 +317,7 @@ def repair_dataset(root: Path) -> Repair:
         info = create_empty_dataset_info(
             CODEBASE_VERSION,
             FPS,
-            {**dataset_features(meta.image_size), **DEFAULT_FEATURES},
+            {**dataset_features(meta.stored_size()), **DEFAULT_FEATURES},
             use_videos=False,
             robot_type=ROBOT_TYPE,
         )

@@ -85,6 +85,8 @@ def check_resumable(root: Path, task: TaskSpec, cfg: CollectConfig) -> None:
         "delta_y": "--threshold",
         "camera": "--camera",
         "image_size": "--image-size",
+        "view_size": "--view-size",
+        "view_crop": "--view-crop",
         "seed": "--seed",
     }
     for key, flag in flags.items():

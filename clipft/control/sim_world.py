@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clipft.sim.metaworld_scene import ImageView, Variation
+from clipft.sim.metaworld_scene import FAST_MESH_CELL, ImageView, Variation
 from clipft.sim.scenes import make_scene, supports_view
 from clipft.tasks import TaskSpec
 
@@ -43,10 +43,6 @@ class WorldObservation:
     image_view: ImageView | None = None
     """What ``images`` show: None, the whole camera images; else a model's view of them (its crop,
     rendered at its input size), which that model takes as they are."""
-
-
-FAST_MESH_CELL = 0.004
-"""Mesh simplification of the fast path (``SimWorld(mesh_cell=...)``): 4 mm cells, invisible at 112 px."""
 
 
 def model_view(scorer, camera_size: int) -> ImageView | None:

@@ -77,6 +77,11 @@ class Observation:
         return -float(np.linalg.norm(self.target_position - self.object_position))
 
 
+FAST_MESH_CELL = 0.004
+"""Mesh simplification of a rendered model view (eval's fast path, collect's ``view_size``):
+4 mm cells (``simplified_meshes``), invisible at 112 px."""
+
+
 @dataclass(frozen=True)
 class ImageView:
     """What a model sees of the camera image: ``crop`` (x0, y0, x1, y1 in pixels of the

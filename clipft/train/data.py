@@ -80,6 +80,21 @@ def _decode(png: bytes, size: int, crop: list[int] | None = None) -> np.ndarray:
     return crop_and_resize(image, crop or [], size).transpose(2, 0, 1)
 
 
+def stored_image_crop(meta: DatasetMeta, source: str, image_size: int, crop: list[int] | None) -> list[int] | None:
+    """The crop to give a dataset's stored images for a model of ``image_size`` that sees ``crop`` of
+    the camera image: that crop, or none where the images are already this model's view
+    (``clipft collect --view-size``: the model's size, and its crop or none); another model is refused."""
+    if not meta.view_size:
+        return crop
+    if meta.view_size != image_size or (crop and list(crop) != list(meta.view_crop)):
+        accepted = f"[] or {meta.view_crop}" if meta.view_crop else "[]"
+        raise ConfigError(
+            f"dataset {source}: its images are already a model's view ({meta.describe_images()}); it trains "
+            f"a {meta.view_size}-px model with image_crop {accepted}, not a {image_size}-px one with {list(crop or [])}"
+        )
+    return None
+
+
 def load_task_frames(
     sources: list[str],
     image_size: int,
@@ -90,7 +105,8 @@ def load_task_frames(
     kind: str | None = None,
 ) -> list[TaskFrames]:
     """Load the frames of the given datasets, grouped by task, resized to ``image_size`` (first
-    cropped to ``crop``, [left, top, right, bottom], when one is given: ``ModelConfig.image_crop``).
+    cropped to ``crop``, [left, top, right, bottom], when one is given: ``ModelConfig.image_crop``);
+    a dataset of stored model views is taken as it is (``stored_image_crop``).
 
     ``frame_stride`` k keeps every k-th stored frame (all episodes stay: less memory, the same
     variety). Images are decoded straight into one preallocated array per task. ``columns``: further
@@ -122,8 +138,9 @@ def load_task_frames(
             raise ConfigError(
                 f"dataset {source}: task {meta.task} has texts {meta.t1!r}/{meta.t2!r}, another dataset has {entry['t1']!r}/{entry['t2']!r}"
             )
+        dataset_crop = stored_image_crop(meta, source, image_size, crop)
         for file in sorted((root / "data").glob("chunk-*/file-*.parquet")):
-            entry["files"].append((dataset_number, file, parquet.ParquetFile(file).metadata.num_rows))
+            entry["files"].append((dataset_number, file, parquet.ParquetFile(file).metadata.num_rows, dataset_crop))
     if only_tasks:
         missing = sorted(set(only_tasks) - set(grouped))
         if missing:
@@ -132,18 +149,18 @@ def load_task_frames(
             )
     tasks = []
     for name, entry in grouped.items():
-        total = sum(len(range(0, rows, frame_stride)) for _, _, rows in entry["files"])
+        total = sum(len(range(0, rows, frame_stride)) for _, _, rows, _ in entry["files"])
         if total < 2:
             raise ConfigError(f"task {name}: {total} frame(s) in the datasets; at least two are needed to form a pair")
         images = np.empty((total, 3, image_size, image_size), dtype=np.uint8)
         y, episodes, filled = [], [], 0
         extra: dict[str, list] = {column: [] for column in columns}
-        for dataset_number, file, _rows in entry["files"]:
+        for dataset_number, file, _rows, dataset_crop in entry["files"]:
             table = parquet.read_table(file, columns=[IMAGE_KEY, "y", "episode_index", *columns])
             keep = range(0, table.num_rows, frame_stride)
             cells = table.column(IMAGE_KEY).to_pylist()
             for row in keep:
-                images[filled] = _decode(cells[row]["bytes"], image_size, crop)
+                images[filled] = _decode(cells[row]["bytes"], image_size, dataset_crop)
                 filled += 1
             values = table.column("y").to_pylist()
             y += [float(np.asarray(values[row]).reshape(-1)[0]) for row in keep]
