@@ -130,6 +130,51 @@ def test_stored_images_are_what_the_renderer_shows(six_task_datasets, tmp_path):
     scene.close()
 
 
+def test_a_view_dataset_stores_what_the_eval_fast_path_renders_and_trains_as_it_is(tmp_path):
+    from types import SimpleNamespace
+
+    import pyarrow.parquet as parquet
+
+    from clipft.control.sim_world import fast_render_options
+    from clipft.sim.scenes import make_scene
+    from clipft.train.data import _decode, load_task_frames
+
+    crop = [56, 28, 224, 196]
+    cfg = CollectConfig(
+        task="drawer-open", samples=20, output=str(tmp_path), view_size=32, view_crop=crop, episode_steps=300
+    )
+    result = collect(cfg, progress_factory=Progress())[0]
+    dataset = load(result.root, "drawer-open")
+    assert dataset.num_frames == 20 and tuple(dataset[0]["observation.image"].shape) == (3, 32, 32)
+    meta = DatasetMeta.read(result.root)
+    assert (meta.image_size, meta.view_size, meta.view_crop, meta.stored_size()) == (224, 32, crop, 32)
+    assert "32x32, crop [56, 28, 224, 196] of the 224-px camera image" in (result.root / "README.md").read_text()
+
+    # the images are those eval's fast path renders for a 32-px model with this crop
+    scorer = SimpleNamespace(needs_images=True, image_size=32, crop=crop)
+    task = PAPER_TASKS["drawer-open"]
+    scene = make_scene(task, cfg.camera, 224, cfg.episode_steps, **fast_render_options(True, scorer, 224))
+    episode = int(dataset[0]["rollout_episode"])
+    replay = rollout(scene, behaviour_policy(task, cfg, episode), task, cfg, episode, StopRequest())
+    for index, frame in zip(range(5), replay, strict=False):
+        image = (dataset[index]["observation.image"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+        np.testing.assert_array_equal(image, frame["observation.image"])
+    scene.close()
+
+    # training takes them as they are, for a 32-px model with no crop or the view's crop; others are refused
+    first = sorted((result.root / "data").glob("chunk-*/file-*.parquet"))[0]
+    png = parquet.read_table(first, columns=["observation.image"]).column(0).to_pylist()[0]["bytes"]
+    for model_crop in (None, crop):
+        (frames,) = load_task_frames([str(result.root)], 32, crop=model_crop)
+        assert tuple(frames.images.shape) == (20, 3, 32, 32)
+        np.testing.assert_array_equal(frames.images[0].numpy(), _decode(png, 32))
+    for size, model_crop in ((64, None), (32, [0, 0, 224, 224])):
+        with pytest.raises(ConfigError, match="already a model's view"):
+            load_task_frames([str(result.root)], size, crop=model_crop)
+    with pytest.raises(ConfigError, match="--view-size"):
+        collect(CollectConfig(**{**cfg.__dict__, "view_size": 64, "resume": True}), progress_factory=Progress())
+
+
 def test_interrupted_run_resumes_to_exactly_m_with_the_same_samples(tmp_path):
     samples = 260
     reference = collect(
@@ -284,6 +329,28 @@ def test_push_to_hub_goes_up_to_the_upload(tmp_path, monkeypatch):
     upload = dict(calls)["upload_folder"]
     assert upload["repo_id"] == "someone/clipft-drawer-open" and str(upload["folder_path"]) == str(result.root)
     assert "open a drawer with a drawer handle" in dict(calls)["card"]["text"]
+
+
+def test_a_resume_on_one_worker_merges_the_shards_a_killed_parallel_run_left(tmp_path):
+    from clipft.collect.resume import check_resumable
+
+    shard = collect(
+        CollectConfig(task="drawer-open", samples=20, output=str(tmp_path / "shard"), **SMALL),
+        progress_factory=Progress(),
+    )[0]
+    left = set(np.unique(load_samples(shard.root, ["rollout_episode"])["rollout_episode"]))
+    output = tmp_path / "out"
+    (output / ".shards" / "drawer-open").mkdir(parents=True)
+    shard.root.rename(output / ".shards" / "drawer-open" / "worker-1")  # what a kill -9 of --workers 2 leaves
+    cfg = CollectConfig(task="drawer-open", samples=40, output=str(output), resume=True, **SMALL)
+    result = collect(cfg, progress_factory=Progress())[0]  # auto: 20 samples left, one rollout, one worker
+    assert result.complete and load(result.root, "drawer-open").num_frames == 40
+    assert not (output / ".shards").exists()
+    episodes = load_samples(result.root, ["rollout_episode"])["rollout_episode"].reshape(-1)
+    assert set(np.unique(episodes[:20])) == left and not set(np.unique(episodes[20:])) & left
+    meta = DatasetMeta.read(result.root)
+    assert meta.config["workers"] == 1  # the count that ran, not 0
+    check_resumable(result.root, PAPER_TASKS["drawer-open"], CollectConfig(**{**cfg.__dict__, "workers": 4}))
 
 
 def test_interrupted_workers_keep_their_rollouts_and_resume(tmp_path):

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clipft.sim.metaworld_scene import ImageView, Variation
+from clipft.sim.metaworld_scene import FAST_MESH_CELL, ImageView, Variation
 from clipft.sim.scenes import make_scene, supports_view
 from clipft.tasks import TaskSpec
 
@@ -46,10 +46,6 @@ class WorldObservation:
     active: np.ndarray | None = None
     """(K,) the trials still running, when some were retired (``SimWorld.retire``): a retired
     trial's scene is no longer stepped or rendered, its entries repeat its last observation."""
-
-
-FAST_MESH_CELL = 0.004
-"""Mesh simplification of the fast path (``SimWorld(mesh_cell=...)``): 4 mm cells, invisible at 112 px."""
 
 
 def model_view(scorer, camera_size: int) -> ImageView | None:
