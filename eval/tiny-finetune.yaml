@@ -13,7 +13,6 @@ camera: corner4
 image_size: 224
 fast_render: true
 stop_at_success: true
-workers: 2
 output: outputs/eval/tiny-finetune
 scorers:
 - name: Goal
