@@ -74,6 +74,25 @@ def _wait_for_group(group: int, timeout: float) -> bool:
     return False
 
 
+def _kill(process: subprocess.Popen, parent_only: bool, frozen: bool) -> int:
+    """SIGKILL ``process``'s group, or with ``parent_only`` the parent alone (its workers must then
+    exit by themselves; a ``frozen`` group, stopped with SIGSTOP, is first let go on with SIGCONT)
+    and wait for it; 1 when workers were still left a minute later (then killed), else 0."""
+    if not parent_only:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+        _wait_for_group(process.pid, 10)
+        return 0
+    os.kill(process.pid, signal.SIGKILL)
+    if frozen:
+        os.killpg(process.pid, signal.SIGCONT)
+    process.wait()
+    if _wait_for_group(process.pid, 60):
+        return 0
+    os.killpg(process.pid, signal.SIGKILL)
+    return 1
+
+
 POLL_S = 0.002
 """How often a window is polled for (a checkpoint write or an episode's sealing takes tens of ms)."""
 
@@ -120,17 +139,7 @@ def run_killed_in_windows(
                     process.wait()
                 current = resume
                 continue
-            if parent_only:
-                os.kill(process.pid, signal.SIGKILL)
-                os.killpg(process.pid, signal.SIGCONT)
-                process.wait()
-                if not _wait_for_group(process.pid, 60):
-                    orphans += 1
-                    os.killpg(process.pid, signal.SIGKILL)
-            else:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait()
-                _wait_for_group(process.pid, 10)
+            orphans += _kill(process, parent_only, frozen=True)
             hit["damage"] = left_by_kill()
             stream.write(f"(killed: {json.dumps(hit)})\n")
             kills += 1
@@ -237,16 +246,7 @@ def _run_killed_once(command, resume, kills_wanted, wall, rng, done, log, after_
                 process.wait(timeout=moment)
                 stream.write("(finished before the kill)\n")
             except subprocess.TimeoutExpired:
-                if parent_only:
-                    os.kill(process.pid, signal.SIGKILL)
-                    process.wait()
-                    if not _wait_for_group(process.pid, 60):
-                        orphans += 1
-                        os.killpg(process.pid, signal.SIGKILL)
-                else:
-                    os.killpg(process.pid, signal.SIGKILL)
-                    process.wait()
-                    _wait_for_group(process.pid, 10)
+                orphans += _kill(process, parent_only, frozen=False)
                 kills += 1
                 snapshots.append(after_kill())
         current = resume
