@@ -1,5 +1,6 @@
 """The benchmarks run and report their figures (no speed assertions: machines are shared)."""
 
+import json
 import math
 from pathlib import Path
 
@@ -83,3 +84,15 @@ def test_a_bench_bad_value_or_name_is_one_line_and_exit_2(capsys):
     assert main(["bench", "nope"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "collect, train, eval, ppo, score" in err, err
+
+
+def test_write_figures_writes_indented_json_ending_in_a_newline_and_nothing_without_a_path(tmp_path):
+    from clipft.bench.common import write_figures
+
+    figures = [{"architecture": "tiny", "pairs_per_s": 1.5, "nested": {"b": [1, 2], "a": None}}]
+    path = tmp_path / "figures.json"
+    write_figures(figures, path)
+    assert path.read_text() == json.dumps(figures, indent=2) + "\n"
+    assert path.read_text().startswith('[\n  {\n    "architecture": "tiny",')
+    write_figures(figures, None)
+    assert sorted(tmp_path.iterdir()) == [path]

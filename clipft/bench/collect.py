@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import tempfile
@@ -12,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clipft.bench.common import RateProbe
+from clipft.bench.common import RateProbe, write_figures
 from clipft.workers import call_in_process
 
 
@@ -148,6 +147,5 @@ def bench_collect(cfg: BenchCollectConfig) -> int:
     print("ratios (targets: end to end >= 0.6 x render only; --workers 2 >= 1.6 x one worker):")
     for name, value in ratios.items():
         print(f"  {name:42s} {value:5.2f}")
-    if cfg.json:
-        cfg.json.write_text(json.dumps(figures, indent=2) + "\n")
+    write_figures(figures, cfg.json)
     return 0

@@ -1,9 +1,18 @@
-"""What the benchmarks share: a progress stand-in that times saved samples, and a one-core child process."""
+"""What the benchmarks share: a progress stand-in that times saved samples, and how figures reach ``--json``."""
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
+
+
+def write_figures(figures: dict | list, path: Path | None) -> None:
+    """Write a benchmark's figures to ``path`` (its ``--json``; nothing when None), indented JSON
+    ending in a newline, the one format every ``clipft bench`` writes."""
+    if path:
+        path.write_text(json.dumps(figures, indent=2) + "\n")
 
 
 @dataclass

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from clipft.bench.common import write_figures
 
 
 def _timed_trials(world, scorer, variations, steps, task, rng) -> tuple[float, float]:
@@ -213,5 +214,5 @@ def bench_eval(cfg: BenchEvalConfig) -> int:
             key: tiny[key]
             for key in ("architecture", "closed_loop_steps_per_s", "reference_steps_per_s", "speedup_vs_reference")
         }
-        cfg.json.write_text(json.dumps({**figures, "architectures": results}, indent=2) + "\n")
+        write_figures({**figures, "architectures": results}, cfg.json)
     return 0

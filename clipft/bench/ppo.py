@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from clipft.bench.common import write_figures
 
 
 def measure_ppo(
@@ -119,6 +120,5 @@ def bench_ppo(cfg: BenchPpoConfig) -> int:
             f"  {'':7s} start-up {result['startup_s']:.1f} s; the paper's 3,000 episodes "
             f"({result['full_run_steps']:,} control steps) at this rate: {result['full_run_minutes']:.1f} min"
         )
-    if cfg.json:
-        cfg.json.write_text(json.dumps(results, indent=2) + "\n")
+    write_figures(results, cfg.json)
     return 0

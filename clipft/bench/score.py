@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import tempfile
@@ -12,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clipft.bench.common import RateProbe
+from clipft.bench.common import RateProbe, write_figures
 
 
 def synthetic_episode(frames: int, size: int = 224, seed: int = 0) -> np.ndarray:
@@ -141,6 +140,5 @@ def bench_score(cfg: BenchScoreConfig) -> int:
             f"scoring {result['scoring_frames_per_s']:7.1f} frames/s ({result['over_encoder_only']:.2f} x, target >= 0.8)   "
             f"clipft score of PNG files {result['command_frames_per_s']:7.1f} frames/s"
         )
-    if cfg.json:
-        cfg.json.write_text(json.dumps(results, indent=2) + "\n")
+    write_figures(results, cfg.json)
     return 0

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from clipft.bench.common import write_figures
 from clipft.errors import ConfigError
 
 
@@ -130,6 +130,5 @@ def bench_train(cfg: BenchTrainConfig) -> int:
                 f"full step {result['pairs_per_s']:7.1f} pairs/s ({result['steps_per_s']:.2f} steps/s)   "
                 f"ratio {result['ratio']:.2f} (target >= 0.9)"
             )
-    if cfg.json:
-        cfg.json.write_text(json.dumps(results, indent=2) + "\n")
+    write_figures(results, cfg.json)
     return 0
