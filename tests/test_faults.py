@@ -45,13 +45,13 @@ def frame(episode: int, step: int) -> dict:
     )
 
 
-def build(root, episodes=EPISODE_LENGTHS, finalize=True):
+def build(root, episodes=EPISODE_LENGTHS, finalize=True, first_rollout=0):
     """A clipft dataset of synthetic episodes, saved as ``collect`` saves them (sealed after each)."""
     dataset = create_dataset(root, TASK, 32)
     DatasetMeta.for_task(TASK, CollectConfig(image_size=32, samples=sum(episodes))).write(root)
     for episode, length in enumerate(episodes):
         for step in range(1, length + 1):
-            dataset.add_frame(frame(episode, step))
+            dataset.add_frame(frame(first_rollout + episode, step))
         dataset.save_episode()
         seal_episode(dataset)
     dataset.image_writer.stop()
@@ -129,6 +129,43 @@ def test_metadata_that_disagrees_with_the_data_is_rebuilt(tmp_path):
     repair = repair_dataset(root)
     assert repair.kept_episodes == 4 and inspect_dataset(root).ok
     assert load(root).meta.stats["observation.state"]["max"][0] == pytest.approx(0.01 * max(EPISODE_LENGTHS))
+
+
+def assert_sorted_keys(node, where="stats.json"):
+    if isinstance(node, dict):
+        assert list(node) == sorted(node), f"{where}: keys {list(node)}"
+        for key, value in node.items():
+            assert_sorted_keys(value, f"{where}/{key}")
+
+
+def test_stats_json_has_sorted_keys_after_saving_merging_and_repairing(tmp_path):
+    """LeRobot writes meta/stats.json in set order (it changes with Python's string hashing), so
+    clipft rewrites it sorted wherever a dataset is finished; plain LeRobot still loads it."""
+    from clipft.collect.merge import merge_datasets
+
+    first = build(tmp_path / "first")
+    second = build(tmp_path / "second", episodes=[3, 2], first_rollout=len(EPISODE_LENGTHS))
+    merged = tmp_path / "merged"
+    merge_datasets([first, second], merged, "clipft/metaworld-drawer-open", samples_target=27)
+    for root, frames, longest in ((first, 22, 7), (second, 5, 3), (merged, 27, 7)):
+        text = (root / "meta" / "stats.json").read_text()
+        stats = json.loads(text)
+        assert len(stats) > 5 and "observation.state" in stats
+        assert_sorted_keys(stats)
+        assert text == json.dumps(stats, indent=4, ensure_ascii=False, sort_keys=True)  # LeRobot's layout
+        assert not list((root / "meta").glob("*.tmp"))
+        dataset = load(root)
+        assert dataset.num_frames == frames
+        assert dataset.meta.stats["observation.state"]["max"][0] == pytest.approx(0.01 * longest)
+
+    stats_path = first / "meta" / "stats.json"
+    unsorted = dict(reversed(json.loads(stats_path.read_text()).items()))
+    stats_path.write_text(json.dumps(unsorted, indent=4))
+    info_path = first / "meta" / "info.json"
+    info_path.write_text(json.dumps({**json.loads(info_path.read_text()), "total_frames": 1}))  # so repair runs
+    assert repair_dataset(first).kept_episodes == len(EPISODE_LENGTHS)
+    assert_sorted_keys(json.loads(stats_path.read_text()))
+    assert load(first).num_frames == sum(EPISODE_LENGTHS)
 
 
 def test_damage_before_the_last_episode_is_named_and_not_taken_for_a_kill(tmp_path):

@@ -207,6 +207,22 @@ def open_dataset(root: Path, task: TaskSpec):
     return dataset
 
 
+def sort_stats(root: Path) -> None:
+    """Rewrite LeRobot's ``meta/stats.json`` of ``root`` with its keys sorted at every level.
+
+    LeRobot's ``aggregate_stats`` orders the features as a set does, which Python's string hashing
+    changes from run to run; sorted, two collections of the same spec write the same bytes. The
+    file is written beside and swapped in, so a kill leaves the old file or the new one.
+    """
+    path = root / "meta" / "stats.json"
+    if not path.is_file():
+        return
+    temporary = path.with_name(path.name + ".tmp")
+    # LeRobot's own format (its write_json), keys sorted
+    temporary.write_text(json.dumps(json.loads(path.read_text()), indent=4, ensure_ascii=False, sort_keys=True))
+    os.replace(temporary, path)
+
+
 def repo_id_from_root(root: Path) -> str:
     """The repo id recorded in a dataset's ``meta/info.json`` (``clipft/<folder>`` without one)."""
     info = json.loads((root / "meta" / "info.json").read_text()) if (root / "meta" / "info.json").is_file() else {}

@@ -22,7 +22,15 @@ from pathlib import Path
 
 import numpy as np
 
-from clipft.collect.dataset import CLIPFT_META, FPS, IMAGE_KEY, ROBOT_TYPE, DatasetMeta, dataset_features
+from clipft.collect.dataset import (
+    CLIPFT_META,
+    FPS,
+    IMAGE_KEY,
+    ROBOT_TYPE,
+    DatasetMeta,
+    dataset_features,
+    sort_stats,
+)
 
 DATA_GLOB = "data/chunk-*/file-*.parquet"
 EPISODES_GLOB = "meta/episodes/chunk-*/file-*.parquet"
@@ -44,6 +52,7 @@ def seal_episode(dataset) -> None:
     """
     dataset.finalize()
     dataset.meta.info["data_files_size_in_mb"] = 0
+    sort_stats(Path(dataset.root))  # LeRobot rewrote it, in set order, when it saved the episode
 
 
 def _relative(root: Path, path: Path) -> str:
@@ -353,6 +362,7 @@ def repair_dataset(root: Path) -> Repair:
         temporary_root = root / "meta" / ".stats"
         temporary_root.mkdir(exist_ok=True)
         write_stats(stats, temporary_root)
+        sort_stats(temporary_root)
         os.replace(temporary_root / "meta" / "stats.json", stats_path)
         shutil.rmtree(temporary_root)
     info_path = root / "meta" / "info.json"

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clipft.collect.dataset import DatasetMeta
+from clipft.collect.dataset import DatasetMeta, sort_stats
 from clipft.collect.samples import load_samples
 
 
@@ -49,6 +49,7 @@ def merge_datasets(sources: list[Path], destination: Path, repo_id: str, samples
     aggregate_datasets(repo_ids=[repo_id] * len(sources), aggr_repo_id=repo_id, roots=list(sources), aggr_root=staging)
     merged = DatasetMeta(**{**first.__dict__, "samples_target": samples_target})
     merged.write(staging)
+    sort_stats(staging)  # LeRobot's aggregation writes its keys in set order
     old = destination.with_name(destination.name + ".replaced")
     if destination.exists():
         os.replace(destination, old)
