@@ -478,12 +478,27 @@ def _repair(argv: list[str]) -> int:
     return 0
 
 
+def _bench_usage(benchmarks: dict) -> str:
+    """``clipft bench --help``: every benchmark with the first line of its config's docstring and its example."""
+    lines = [
+        f"usage: clipft bench {{{','.join(benchmarks)}}} [CONFIG.yaml] [--option=value ...]",
+        "",
+        "benchmarks (`clipft bench NAME --help` for the options of one):",
+    ]
+    width = max(map(len, benchmarks))
+    for name, (config_class, _run) in benchmarks.items():
+        doc = [line.strip() for line in config_class.__doc__.strip().splitlines()]
+        lines.append(f"  {name:{width}s}  {doc[0]}")
+        lines += [f"  {'':{width}s}  {line}" for line in doc if line.startswith("Example: ")]
+    return "\n".join(lines)
+
+
 def _bench(argv: list[str]) -> int:
-    if not argv or argv[0] in ("-h", "--help"):
-        print("usage: clipft bench {collect,train,eval,ppo,score} [options]   (clipft bench collect --help)")
-        return 0 if argv else 2
     from clipft.bench import BENCHMARKS
 
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_bench_usage(BENCHMARKS))
+        return 0 if argv else 2
     if argv[0] not in BENCHMARKS:
         raise ConfigError(f"unknown benchmark {argv[0]!r}; accepted: {', '.join(BENCHMARKS)}")
     config_class, run = BENCHMARKS[argv[0]]

@@ -228,19 +228,36 @@ def test_demo_stages_are_valid_commands():
     assert train.data.move_datasets == ["outputs/demo/moves/drawer-open"] and train.data.tie_pairs > 0
 
 
-def test_every_subcommand_but_bench_parses_a_draccus_config_with_usage_and_an_example(capsys):
+def test_every_subcommand_but_baseline_has_a_help_with_usage_and_an_example(capsys):
     import clipft.cli
 
     for command in clipft.cli.COMMANDS:
-        if command in ("bench", "baseline"):
+        if command == "baseline":
             continue
-        with pytest.raises(SystemExit) as exit_:
-            main([command, "--help"])
-        assert exit_.value.code == 0, command
+        if command == "bench":  # a list of benchmarks, not a config of its own
+            assert main([command, "--help"]) == 0
+        else:
+            with pytest.raises(SystemExit) as exit_:
+                main([command, "--help"])
+            assert exit_.value.code == 0, command
         out = capsys.readouterr().out
         assert out.startswith(f"usage: clipft {command}"), (command, out[:80])
         assert "Example: clipft " in out, command
     assert "ArgumentParser" not in Path(clipft.cli.__file__).read_text()  # one parsing style
+
+
+def test_bare_bench_help_lists_every_benchmark_with_its_example_and_exits_0(capsys):
+    from clipft.bench import BENCHMARKS
+
+    assert main(["bench", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: clipft bench {collect,train,eval,ppo,score} ")
+    for name, (config_class, _run) in BENCHMARKS.items():
+        summary = config_class.__doc__.strip().splitlines()[0]
+        assert f"\n  {name:7s}  {summary}\n" in out, name
+        assert f"Example: clipft bench {name} " in out, name
+    assert main(["bench", "-h"]) == 0 and capsys.readouterr().out == out
+    assert main(["bench"]) == 2  # no benchmark named: the same list, and a failing exit
 
 
 def test_dataset_commands_take_their_folders_as_bare_words_and_flags_in_both_spellings():
