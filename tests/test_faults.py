@@ -284,6 +284,9 @@ def test_resume_drops_the_metrics_logged_after_the_checkpoint(tmp_path):
     path.write_text("".join(json.dumps({"step": step, "loss": 1.0}) + "\n" for step in range(1, 9)) + '{"step": 9, "lo')
     trim_metrics(tmp_path, 5)
     assert [json.loads(line)["step"] for line in path.read_text().splitlines()] == [1, 2, 3, 4, 5]
+    path.write_text("".join(json.dumps({"update": update, "episodes": 4 * update}) + "\n" for update in range(1, 5)))
+    trim_metrics(tmp_path, 2, key="update")  # PPO's rows count updates
+    assert [json.loads(line)["update"] for line in path.read_text().splitlines()] == [1, 2]
 
 
 @pytest.mark.faults

@@ -153,6 +153,31 @@ def test_smoke_training_is_interrupted_saved_and_resumed(tmp_path):
     assert not math.isnan(resumed.success)
 
 
+@pytest.mark.metaworld
+def test_resume_drops_the_metrics_rows_logged_after_its_checkpoint(tmp_path):
+    """A run killed after update 3 with its newest checkpoint at update 1 left rows 2 and 3 (and a
+    cut line); the resume redoes updates 2 and 3 from the checkpoint, and each update is listed once."""
+    import csv
+
+    from clipft.baseline.ppo import latest_checkpoint, train_ppo
+
+    run = tmp_path / "run"
+    interrupt = Progress(on_update=lambda updates: updates == 1 and os.kill(os.getpid(), signal.SIGINT))
+    assert train_ppo(small_run(run), progress_factory=interrupt).episodes == 4
+    assert json.loads((latest_checkpoint(run) / "state.json").read_text())["updates"] == 1
+    metrics = run / "metrics.jsonl"
+    (first,) = [json.loads(line) for line in metrics.read_text().splitlines()]
+    killed = [{**first, "update": update, "episodes": 4 * update, "success": -1.0} for update in (2, 3)]
+    metrics.write_text(metrics.read_text() + "".join(json.dumps(row) + "\n" for row in killed) + '{"update": 4, "ep')
+
+    assert train_ppo(small_run(run, resume=True), progress_factory=Progress()).complete
+    rows = [json.loads(line) for line in metrics.read_text().splitlines()]
+    assert [(row["update"], row["episodes"]) for row in rows] == [(1, 4), (2, 8), (3, 12)]
+    assert rows[0] == first and all(row["success"] != -1.0 for row in rows)  # the killed run's rows are gone
+    with (run / "metrics.csv").open() as stream:
+        assert [int(row["update"]) for row in csv.DictReader(stream)] == [1, 2, 3]
+
+
 @pytest.fixture(scope="module")
 def trained_policy(tmp_path_factory):
     from clipft.cli import main

@@ -42,6 +42,7 @@ from clipft.train.run_folder import (
     checkpoints,
     metrics_to_csv,
     save_config,
+    trim_metrics,
     write_checkpoint,
 )
 
@@ -90,11 +91,19 @@ def latest_checkpoint(run: Path) -> Path | None:
 
 
 def prepare_run(cfg: PPOConfig) -> Path | None:
-    """Check the run folder; return the checkpoint to resume from (or None). Never overwrites."""
+    """Check the run folder; return the checkpoint to resume from (or None). Never overwrites.
+
+    On resume, the metrics rows of updates after that checkpoint (logged by a run killed later)
+    are dropped: the resumed run logs those updates again, and each appears once.
+    """
     check_run_folder(cfg, PPOConfig, "clipft baseline ppo", _RESUMABLE_CHANGES)
     if not cfg.resume:
         return None
-    return latest_checkpoint(Path(cfg.output))
+    run = Path(cfg.output)
+    checkpoint = latest_checkpoint(run)
+    updates = json.loads((checkpoint / STATE).read_text())["updates"] if checkpoint is not None else 0
+    trim_metrics(run, updates, key="update")
+    return checkpoint
 
 
 def save_checkpoint(model: PaperPPO, run: Path, state: dict, keep: int) -> Path:

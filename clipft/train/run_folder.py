@@ -8,8 +8,8 @@ folder, its files flushed to disk, its state file written last, and renamed to
 ``checkpoints/<prefix>-N`` only when complete, so ``--resume`` never sees a half-written one;
 old checkpoints are removed only after the new one is in place, so the last complete checkpoint
 always survives. Metrics are one JSON row per line in ``metrics.jsonl`` (and ``metrics.csv``
-written from it); on the trainer's resume the rows logged after its checkpoint (by a run killed
-later) are dropped: the resumed run logs those steps again.
+written from it); on resume (the trainer's and PPO's) the rows logged after the checkpoint (by
+a run killed later) are dropped: the resumed run logs those steps again.
 """
 
 from __future__ import annotations
@@ -155,8 +155,9 @@ class MetricsFile(GeneralTracker):
         append_metrics(self.run, {"step": step, **values})
 
 
-def trim_metrics(run: Path, step: int) -> None:
-    """Drop metrics rows after ``step`` and a last line cut short (a run killed after its last checkpoint)."""
+def trim_metrics(run: Path, step: int, key: str = "step") -> None:
+    """Drop metrics rows whose ``key`` is past ``step`` (the trainer's step, PPO's update) and a last
+    line cut short: what a run killed after its last checkpoint logged, and its resume logs again."""
     path = run / METRICS
     if not path.is_file():
         return
@@ -168,7 +169,7 @@ def trim_metrics(run: Path, step: int) -> None:
             row = json.loads(line)
         except ValueError:
             break
-        if row.get("step", 0) <= step:
+        if row.get(key, 0) <= step:
             kept.append(line)
     temporary = path.with_name(path.name + ".tmp")
     temporary.write_text("".join(kept))
