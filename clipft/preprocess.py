@@ -1,11 +1,10 @@
 """The one preprocessing of camera images, shared by training, the scorers and text accuracy.
 
 A camera image is cropped to the model's ``image_crop`` (if any), resized to the model's input
-size with torch's antialiased bicubic filter on uint8 (PIL's filter, to 2 grey levels, about 4x
-faster: the resize was a third of a tiny model's forward), kept as uint8 (3, S, S), and normalised with the model's image
-mean and std (open_clip's ToTensor + Normalize) just before the forward. Training frames and
-closed-loop camera images go through exactly these functions, so a scorer sees what the model
-was trained on.
+size with torch's antialiased bicubic filter on uint8 (PIL's filter to within 2 grey levels, and
+faster: docs/benchmarks.md), kept as uint8 (3, S, S), and normalised with the model's image mean
+and std (open_clip's ToTensor + Normalize) just before the forward. Training frames and closed-loop
+camera images go through exactly these functions, so a scorer sees what the model was trained on.
 """
 
 from __future__ import annotations

@@ -95,9 +95,9 @@ def main() -> int:
     for _ in range(args.steps):
         images = observe_images()
         if view is None:
-            pixels = timed("crop/resize (PIL bicubic)", preprocess_images, images, scorer.image_size, scorer.crop)
+            pixels = timed("crop/resize (bicubic)", preprocess_images, images, scorer.image_size, scorer.crop)
         else:
-            pixels = timed("crop/resize (PIL bicubic)", preprocess_images, images, scorer.image_size, [])
+            pixels = timed("crop/resize (bicubic)", preprocess_images, images, scorer.image_size, [])
         batch = timed("normalise", normalise_images, pixels, scorer.mean, scorer.std)
         with torch.no_grad():
             now = timed("CLIP forward", scorer.model.encode_image, batch).float()
