@@ -55,8 +55,11 @@ def preprocess_images(images: np.ndarray, size: int, crop: list[int] | None = No
 
 
 def normalise_images(images: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
-    """uint8 (B, 3, S, S) -> the model's normalised float input (open_clip's ToTensor + Normalize)."""
-    return (images.float() / 255.0 - mean) / std
+    """uint8 (B, 3, S, S) -> the model's normalised float input (open_clip's ToTensor + Normalize),
+    computed in place on one new float tensor (never on the caller's)."""
+    import torch
+
+    return images.to(torch.float32, copy=True).div_(255.0).sub_(mean).div_(std)
 
 
 def image_statistics(model) -> tuple[torch.Tensor, torch.Tensor]:

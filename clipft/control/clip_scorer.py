@@ -45,8 +45,12 @@ class ClipScorer:
     def encode_pixels(self, pixels: torch.Tensor) -> torch.Tensor:
         """Image features of (K, 3, S, S) uint8 model inputs, already cropped and resized (frames
         from ``load_task_frames`` with this scorer's crop)."""
-        batch = normalise_images(pixels, self.mean, self.std).to(self.device)
-        return self.model.encode_image(batch).float().cpu()
+        return self.encode_inputs(normalise_images(pixels, self.mean, self.std))
+
+    @torch.no_grad()
+    def encode_inputs(self, batch: torch.Tensor) -> torch.Tensor:
+        """Image features of (K, 3, S, S) float inputs, already normalised (``normalise_images``)."""
+        return self.model.encode_image(batch.to(self.device)).float().cpu()
 
     def encode_observation(self, observation, rows: np.ndarray | None = None) -> torch.Tensor:
         """Image features of an observation's images (of ``rows`` only, if given): taken as they are

@@ -29,7 +29,7 @@ import torch.nn.functional as functional
 
 from clipft.control.clip_scorer import ClipScorer
 from clipft.models import ModelConfig
-from clipft.preprocess import preprocess_images
+from clipft.preprocess import normalise_images, preprocess_images
 from clipft.scoring import similarity_difference
 
 
@@ -88,9 +88,8 @@ class ProgressModel:
     def encode(self, images: np.ndarray) -> torch.Tensor:
         """(N, E) image features of (N, H, W, 3) uint8 images, ``batch_size`` images per forward.
 
-        The next batch is cropped and resized in a background thread while the model encodes the
-        current one (the resize and the forward both release the GIL), as a DataLoader
-        worker would.
+        The next batch is cropped, resized and normalised in a background thread while the model
+        encodes the current one (both release the GIL), as a DataLoader worker would.
         """
         if images.ndim != 4 or images.shape[-1] != 3 or images.dtype != np.uint8:
             raise ValueError(f"images must be a (N, H, W, 3) uint8 array, got {images.dtype} {images.shape}")
@@ -98,18 +97,21 @@ class ProgressModel:
             return self.scorer.encode(images)
         from concurrent.futures import ThreadPoolExecutor
 
+        scorer = self.scorer
+
         def preprocess(start: int) -> torch.Tensor:
-            return preprocess_images(images[start : start + self.batch_size], self.scorer.image_size, self.scorer.crop)
+            pixels = preprocess_images(images[start : start + self.batch_size], scorer.image_size, scorer.crop)
+            return normalise_images(pixels, scorer.mean, scorer.std)
 
         starts = list(range(0, len(images), self.batch_size))
         parts = []
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="clipft-score") as pool:
             pending = pool.submit(preprocess, starts[0])
             for following in [*starts[1:], None]:
-                pixels = pending.result()
+                inputs = pending.result()
                 if following is not None:
                     pending = pool.submit(preprocess, following)
-                parts.append(self.scorer.encode_pixels(pixels))
+                parts.append(scorer.encode_inputs(inputs))
         return torch.cat(parts)
 
     def signal_of_features(self, features_now: torch.Tensor, features_before: torch.Tensor) -> np.ndarray:
