@@ -49,6 +49,7 @@ bench: install
 	$(VENV)/bin/clipft bench train
 	$(VENV)/bin/clipft bench eval
 	$(VENV)/bin/clipft bench ppo
+	$(VENV)/bin/clipft bench score
 
 lint: install
 	$(VENV)/bin/ruff check clipft tests
