@@ -161,14 +161,14 @@ def test_a_view_dataset_stores_what_the_eval_fast_path_renders_and_trains_as_it_
         np.testing.assert_array_equal(image, frame["observation.image"])
     scene.close()
 
-    # training takes them as they are, for a 32-px model with no crop or the view's crop; others are refused
+    # training takes them as they are for a 32-px model with the view's crop (which its export then
+    # records, for eval and scoring); other models, and one without the crop, are refused
     first = sorted((result.root / "data").glob("chunk-*/file-*.parquet"))[0]
     png = parquet.read_table(first, columns=["observation.image"]).column(0).to_pylist()[0]["bytes"]
-    for model_crop in (None, crop):
-        (frames,) = load_task_frames([str(result.root)], 32, crop=model_crop)
-        assert tuple(frames.images.shape) == (20, 3, 32, 32)
-        np.testing.assert_array_equal(frames.images[0].numpy(), _decode(png, 32))
-    for size, model_crop in ((64, None), (32, [0, 0, 224, 224])):
+    (frames,) = load_task_frames([str(result.root)], 32, crop=crop)
+    assert tuple(frames.images.shape) == (20, 3, 32, 32)
+    np.testing.assert_array_equal(frames.images[0].numpy(), _decode(png, 32))
+    for size, model_crop in ((64, None), (32, [0, 0, 224, 224]), (32, None)):
         with pytest.raises(ConfigError, match="already a model's view"):
             load_task_frames([str(result.root)], size, crop=model_crop)
     with pytest.raises(ConfigError, match="--view-size"):

@@ -83,14 +83,15 @@ def _decode(png: bytes, size: int, crop: list[int] | None = None) -> np.ndarray:
 def stored_image_crop(meta: DatasetMeta, source: str, image_size: int, crop: list[int] | None) -> list[int] | None:
     """The crop to give a dataset's stored images for a model of ``image_size`` that sees ``crop`` of
     the camera image: that crop, or none where the images are already this model's view
-    (``clipft collect --view-size``: the model's size, and its crop or none); another model is refused."""
+    (``clipft collect --view-size``: the model's size and exactly its crop, so that the export
+    records the crop that eval and scoring apply to camera images); another model is refused."""
     if not meta.view_size:
         return crop
-    if meta.view_size != image_size or (crop and list(crop) != list(meta.view_crop)):
-        accepted = f"[] or {meta.view_crop}" if meta.view_crop else "[]"
+    if meta.view_size != image_size or list(crop or []) != list(meta.view_crop):
         raise ConfigError(
             f"dataset {source}: its images are already a model's view ({meta.describe_images()}); it trains "
-            f"a {meta.view_size}-px model with image_crop {accepted}, not a {image_size}-px one with {list(crop or [])}"
+            f"a {meta.view_size}-px model with image_crop {list(meta.view_crop)}, not a {image_size}-px one "
+            f"with {list(crop or [])}"
         )
     return None
 
