@@ -49,7 +49,6 @@ def measure_eval(
     from clipft.control.controller import ControllerConfig
     from clipft.control.sim_world import FAST_MESH_CELL, SimWorld, model_view
     from clipft.models import ModelConfig, load_model
-    from clipft.preprocess import normalise_images, preprocess_images
     from clipft.sim.metaworld_scene import Variation
     from clipft.tasks import resolve_tasks
 
@@ -68,9 +67,7 @@ def measure_eval(
         world.act(rng.uniform(-0.2, 0.2, (trials, 3)))
         world.observe()
     render_physics = trials * steps / (time.perf_counter() - start)
-    batch = normalise_images(
-        preprocess_images(observation.images, scorer.image_size, scorer.crop), scorer.mean, scorer.std
-    )
+    batch = scorer.model_inputs(observation.images)
     with torch.no_grad():
         scorer.model.encode_image(batch)  # warm-up
         start = time.perf_counter()

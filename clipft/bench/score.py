@@ -52,7 +52,6 @@ def measure_score(
     import torch
 
     from clipft.models import ModelConfig
-    from clipft.preprocess import normalise_images, preprocess_images
     from clipft.score import ProgressModel
     from clipft.score.command import score
     from clipft.score.config import ScoreConfig
@@ -64,14 +63,7 @@ def measure_score(
     model = ProgressModel(model_config, task.t1, task.t2, batch_size=batch_size)
     episode = synthetic_episode(frames, image_size)
     scorer = model.scorer
-    batches = [
-        normalise_images(
-            preprocess_images(episode[start : start + batch_size], scorer.image_size, scorer.crop),
-            scorer.mean,
-            scorer.std,
-        )
-        for start in range(0, frames, batch_size)
-    ]
+    batches = [scorer.model_inputs(episode[start : start + batch_size]) for start in range(0, frames, batch_size)]
 
     def encoder_only() -> None:
         with torch.no_grad():

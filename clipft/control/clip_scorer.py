@@ -37,9 +37,14 @@ class ClipScorer:
             self.text_features = self.model.encode_text(tokenizer([t1, t2]).to(device)).float().cpu()
         self._before: torch.Tensor | None = None
 
+    def model_inputs(self, images: np.ndarray) -> torch.Tensor:
+        """(K, 3, S, S) normalised float inputs of (K, H, W, 3) uint8 camera images: cropped,
+        resized and normalised as in training."""
+        return normalise_images(preprocess_images(images, self.image_size, self.crop), self.mean, self.std)
+
     def encode(self, images: np.ndarray) -> torch.Tensor:
         """Image features of (K, H, W, 3) uint8 camera images (cropped and resized here)."""
-        return self.encode_pixels(preprocess_images(images, self.image_size, self.crop))
+        return self.encode_inputs(self.model_inputs(images))
 
     @torch.no_grad()
     def encode_pixels(self, pixels: torch.Tensor) -> torch.Tensor:

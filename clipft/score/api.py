@@ -29,7 +29,6 @@ import torch.nn.functional as functional
 
 from clipft.control.clip_scorer import ClipScorer
 from clipft.models import ModelConfig
-from clipft.preprocess import normalise_images, preprocess_images
 from clipft.scoring import similarity_difference
 
 
@@ -100,8 +99,7 @@ class ProgressModel:
         scorer = self.scorer
 
         def preprocess(start: int) -> torch.Tensor:
-            pixels = preprocess_images(images[start : start + self.batch_size], scorer.image_size, scorer.crop)
-            return normalise_images(pixels, scorer.mean, scorer.std)
+            return scorer.model_inputs(images[start : start + self.batch_size])
 
         starts = list(range(0, len(images), self.batch_size))
         parts = []
