@@ -96,3 +96,15 @@ def test_write_figures_writes_indented_json_ending_in_a_newline_and_nothing_with
     assert path.read_text().startswith('[\n  {\n    "architecture": "tiny",')
     write_figures(figures, None)
     assert sorted(tmp_path.iterdir()) == [path]
+
+
+@pytest.mark.metaworld
+def test_collect_benchmark_measures_a_view_collection(tmp_path):
+    from clipft.bench import measure_collect, measure_render_and_physics
+
+    view = {"view_size": 64, "view_crop": (56, 28, 224, 196)}
+    bounds = measure_render_and_physics("drawer-open", 224, frames=3, steps=5, **view)
+    assert bounds["render_only_frames_per_s"] > 0 and bounds["physics_only_steps_per_s"] > 0
+    run = measure_collect("drawer-open", 224, 10, 1, tmp_path, **view)
+    assert run["samples"] >= 10 and run["wall_samples_per_s"] > 0
+    assert not any(tmp_path.iterdir())  # the benchmark's dataset is removed after the run
