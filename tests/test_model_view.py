@@ -69,6 +69,32 @@ def test_a_crop_rendered_at_its_own_size_is_the_crop_of_the_camera_image(camera)
 
 
 @pytest.mark.metaworld
+def test_geoms_outside_the_view_are_left_out_and_the_image_stays_the_same():
+    from clipft.sim.metaworld_scene import HIDDEN_GEOM_GROUP, narrow_frustum
+
+    crop = (56, 28, 224, 196)  # the six-task recipe's crop: the Sawyer's base and shoulder lie outside
+    culled, plain = _scene(ImageView(224, crop, 112)), _scene(ImageView(224, crop, 112))
+    rng = np.random.default_rng(2)
+    try:
+        for _ in range(4):
+            action = culled.controller_action(rng.uniform(-1, 1, 3))
+            culled.step(action, substeps=8)
+            plain.step(action, substeps=8)
+            image = culled.render()
+            plain.open_renderer()  # the same scene drawn with every geom
+            plain._renderer.update_scene(plain.env.data, camera=plain.camera)
+            narrow_frustum(plain._renderer.scene, plain._box)
+            np.testing.assert_array_equal(image, plain._renderer.render()[::-1, ::-1])
+            hidden = culled._cull.outside(culled.env.data)
+            assert len(hidden) >= 5 and (culled._renderer.model.geom_group[hidden] == HIDDEN_GEOM_GROUP).all()
+        assert culled._renderer.scene.ngeom < plain._renderer.scene.ngeom
+        assert (culled.env.model.geom_group[hidden] < HIDDEN_GEOM_GROUP).all()  # the simulation's model is untouched
+    finally:
+        culled.close()
+        plain.close()
+
+
+@pytest.mark.metaworld
 @pytest.mark.parametrize("crop", [(), (20, 40, 200, 220)])
 def test_the_rendered_view_matches_the_camera_image_cropped_and_resized(crop):
     """Rendered at 112 px, the view is the 224-px image's bicubic resize up to aliasing: a few

@@ -7,6 +7,7 @@ size, flip, hidden goal marker and render settings).
 
 from __future__ import annotations
 
+import copy
 import os
 from dataclasses import dataclass
 from functools import lru_cache
@@ -125,6 +126,73 @@ def narrow_frustum(scene, box: tuple[float, float, float, float]) -> None:
         camera.frustum_top, camera.frustum_bottom = top - height * box[1], top - height * box[3]
 
 
+HIDDEN_GEOM_GROUP = 5
+"""A geom group MuJoCo's default ``mjvOption`` does not draw: geoms outside a view are moved into it."""
+
+
+class FrustumCull:
+    """Leaves out of a fixed camera's view the geoms that lie wholly outside its frustum.
+
+    MuJoCo sends every geom to the GL, and llvmpipe transforms every vertex of it; a model's view
+    of a crop leaves most of the Sawyer's base and shoulder (about half the faces) outside. A geom
+    whose bounding box (``geom_aabb``) has all 8 corners beyond one frustum plane cannot touch a
+    pixel (no shadows or reflections are drawn), so the image is the same without it. Planes and
+    infinite or height-field geoms are always drawn.
+    """
+
+    _CULLABLE = (2, 3, 4, 5, 6, 7)  # sphere, capsule, ellipsoid, cylinder, box, mesh
+
+    def __init__(self, render_model, camera) -> None:
+        """``render_model``: the renderer's own model (its ``geom_group`` is rewritten each frame);
+        ``camera``: the scene's ``mjvGLCamera`` after ``mjv_updateScene`` (and ``narrow_frustum``)."""
+        self.model = render_model
+        self.groups = render_model.geom_group.copy()
+        self.candidates = np.flatnonzero(
+            np.isin(render_model.geom_type, self._CULLABLE) & (self.groups < HIDDEN_GEOM_GROUP)
+        )
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float64)
+        aabb = render_model.geom_aabb[self.candidates]
+        self.corners = aabb[:, None, :3] + signs[None] * aabb[:, None, 3:]  # (G, 8, 3), geom frame
+        forward, up = np.array(camera.forward, dtype=np.float64), np.array(camera.up, dtype=np.float64)
+        right, near = np.cross(forward, up), float(camera.frustum_near)
+        half = (camera.frustum_top - camera.frustum_bottom) / 2  # square viewport: half width = half height
+        left, right_edge = camera.frustum_center - half, camera.frustum_center + half
+        self.origin = np.array(camera.pos, dtype=np.float64)
+        # outward normals of the left, right, bottom, top and near planes, and their offsets
+        self.normals = np.stack(
+            [
+                -right + (left / near) * forward,
+                right - (right_edge / near) * forward,
+                -up + (camera.frustum_bottom / near) * forward,
+                up - (camera.frustum_top / near) * forward,
+                -forward,
+            ]
+        )
+        self.offsets = np.array([0.0, 0.0, 0.0, 0.0, near])
+
+    def outside(self, data) -> np.ndarray:
+        """Ids of the candidate geoms wholly outside the frustum in ``data``'s state."""
+        rotations = data.geom_xmat[self.candidates].reshape(-1, 3, 3)
+        world = data.geom_xpos[self.candidates, None, :] + np.einsum("gij,gkj->gki", rotations, self.corners)
+        beyond = (world - self.origin) @ self.normals.T + self.offsets > 0  # (G, 8, planes)
+        return self.candidates[beyond.all(axis=1).any(axis=1)]
+
+    def apply(self, data) -> int:
+        """Hide the geoms outside the frustum for the next ``mjv_updateScene``; how many were hidden."""
+        hidden = self.outside(data)
+        self.model.geom_group[:] = self.groups
+        self.model.geom_group[hidden] = HIDDEN_GEOM_GROUP
+        return len(hidden)
+
+
+def is_fixed_camera(model, camera: str) -> bool:
+    """Whether the named camera is fixed in the world (its frustum is the same every frame)."""
+    import mujoco
+
+    index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    return index >= 0 and model.cam_bodyid[index] == 0 and model.cam_mode[index] == mujoco.mjtCamLight.mjCAMLIGHT_FIXED
+
+
 @dataclass(frozen=True)
 class Variation:
     """One MetaWorld task variation: ``MT1(env_id, seed=seed).train_tasks[index]``."""
@@ -183,7 +251,6 @@ def simplified_meshes(model, cell: float):
     only the renderer's triangles change (the Sawyer's visual meshes carry 68k faces, far more than
     a 112-px image resolves; 4 mm cells keep 28k). Face counts shrink in place, arrays keep their size.
     """
-    import copy
 
     simple = copy.copy(model)
     for mesh in range(simple.nmesh):
@@ -270,6 +337,7 @@ class MetaWorldScene:
             except KeyError:  # not every MetaWorld scene has every marker
                 pass
         self._renderer = None  # made on first render: trials that only need positions never open GL
+        self._cull: FrustumCull | None = None  # a view's frustum, set up on the first frame
         self._flip = camera in FLIPPED_CAMERAS
         self._box = view.box(self._flip) if view is not None else None
 
@@ -313,7 +381,11 @@ class MetaWorldScene:
     def open_renderer(self) -> None:
         """Create the offscreen renderer (raises RenderBackendError, with the fix, when GL is missing)."""
         if self._renderer is None:
-            model = simplified_meshes(self.env.model, self.mesh_cell) if self.mesh_cell > 0 else self.env.model
+            model = self.env.model
+            if self.mesh_cell > 0:
+                model = simplified_meshes(model, self.mesh_cell)
+            elif self.view is not None:  # its own copy: FrustumCull rewrites the geom groups
+                model = copy.copy(model)
             self._renderer = fast_renderer(model, self.view.size if self.view else self.image_size)
 
     def render(self, out: np.ndarray | None = None) -> np.ndarray:
@@ -324,9 +396,16 @@ class MetaWorldScene:
         lockstep batch), saving a copy.
         """
         self.open_renderer()
+        if self._cull is not None:
+            self._cull.apply(self.env.data)
         self._renderer.update_scene(self.env.data, camera=self.camera)
         if self._box is not None:
             narrow_frustum(self._renderer.scene, self._box)
+            if self._cull is None and is_fixed_camera(self.env.model, self.camera):
+                self._cull = FrustumCull(self._renderer.model, self._renderer.scene.camera[0])
+                self._cull.apply(self.env.data)
+                self._renderer.update_scene(self.env.data, camera=self.camera)
+                narrow_frustum(self._renderer.scene, self._box)
         image = self._renderer.render()
         if self._flip:
             image = image[::-1, ::-1]
