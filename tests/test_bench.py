@@ -52,8 +52,9 @@ def test_eval_benchmark_writes_the_fast_path_figures(tmp_path):
 
     path = tmp_path / "eval.json"
     argv = ["--architectures=clipft-tiny-p16-112", "--trials=1", "--steps=2", "--repeats", "1", "--json", str(path)]
-    assert main(["bench", "eval", *argv]) == 0
+    assert main(["bench", "eval", *argv, "--image-crop=[56,28,224,196]"]) == 0
     figures = json.loads(path.read_text())
+    assert figures["architectures"][0]["fast_path_view"] == {"crop": [56, 28, 224, 196], "size": 112}
     assert figures["architecture"] == "clipft-tiny-p16-112"
     assert figures["speedup_vs_reference"] == figures["architectures"][0]["speedup_vs_reference"] > 0
     assert figures["closed_loop_steps_per_s"] > 0 and figures["reference_steps_per_s"] > 0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +30,7 @@ def measure_eval(
     image_size: int = 224,
     substeps: int = 8,
     repeats: int = 3,
+    image_crop: tuple[int, ...] = (),
 ) -> dict:
     """Closed-loop control steps/s with a CLIP scorer beside its two bounds, in one process.
 
@@ -40,7 +41,8 @@ def measure_eval(
     reference path (the whole camera image, cropped and resized) and on the fast path (the
     model's view rendered directly, simplified meshes), ``repeats`` times each, alternating
     which goes first; rates are medians, the speedup the median of the repeats' ratios.
-    The Goal oracle's rate (no rendering) is measured too.
+    The Goal oracle's rate (no rendering) is measured too. ``image_crop``: the model's crop of the
+    camera image (``model.image_crop``; the six-task recipe's model sees [56, 28, 224, 196]).
     """
     import torch
 
@@ -56,7 +58,7 @@ def measure_eval(
     variations = [Variation.for_episode(0, trial) for trial in range(trials)]
     rng = np.random.default_rng(0)
     torch.manual_seed(0)
-    model_config = ModelConfig(architecture=architecture)
+    model_config = ModelConfig(architecture=architecture, image_crop=list(image_crop))
     scorer = ClipScorer(model_config, task.t1, task.t2, loaded=load_model(model_config))
     load_before = os.getloadavg()
 
@@ -158,6 +160,8 @@ class BenchEvalConfig:
     """MetaWorld steps per control step (eval's default 8)."""
     repeats: int = 3
     """Closed-loop measurements per path, alternating (rates: medians)."""
+    image_crop: list[int] = field(default_factory=list)
+    """The models' crop of the camera image, [left, top, right, bottom] (``model.image_crop``; [] all of it)."""
     json: Path | None = None
     """Also write the figures to this JSON file."""
 
@@ -176,7 +180,15 @@ def bench_eval(cfg: BenchEvalConfig) -> int:
     results = []
     for architecture in cfg.architectures.split(","):
         steps = cfg.steps or (60 if architecture.startswith("clipft-tiny") else 10)
-        result = measure_eval(architecture, cfg.task, cfg.trials, steps, substeps=cfg.substeps, repeats=cfg.repeats)
+        result = measure_eval(
+            architecture,
+            cfg.task,
+            cfg.trials,
+            steps,
+            substeps=cfg.substeps,
+            repeats=cfg.repeats,
+            image_crop=tuple(cfg.image_crop),
+        )
         result["over_render_physics"] = result["control_steps_per_s"] / result["render_physics_steps_per_s"]
         result["over_encoder_only"] = result["control_steps_per_s"] / result["encoder_only_images_per_s"]
         result["protocol_hours_one_process"] = total / result["control_steps_per_s"] / 3600
