@@ -6,7 +6,7 @@ substeps, MuJoCo's scene update, the GL context switch, ``mjr_render``, the pixe
 flips and copies, the crop/resize, the CLIP forward and the rest (controller, bookkeeping).
 Then a cProfile of the same loop for the Python side. Run it on one core::
 
-    OMP_NUM_THREADS=1 python scripts/profile_closed_loop.py --model local-dir:EXPORT [--image-size 112]
+    OMP_NUM_THREADS=1 python scripts/profile_closed_loop.py --model local-dir:EXPORT [--model-view] [--crop 56,28,224,196]
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ def main() -> int:
     parser.add_argument(
         "--model-view", action="store_true", help="the fast path: render the model's view (crop, input size) directly"
     )
+    parser.add_argument("--crop", default="", help="the model's crop of the camera image: left,top,right,bottom")
     parser.add_argument("--substeps", type=int, default=8)
     parser.add_argument("--cprofile", type=int, default=20, help="rows of the cProfile table (0: none)")
     args = parser.parse_args()
@@ -39,7 +40,7 @@ def main() -> int:
     torch.set_num_threads(1)
     from clipft.control.clip_scorer import ClipScorer
     from clipft.control.controller import ControllerConfig, RandomizedController
-    from clipft.control.sim_world import SimWorld, model_view
+    from clipft.control.sim_world import FAST_MESH_CELL, SimWorld, model_view
     from clipft.models import ModelConfig
     from clipft.preprocess import normalise_images, preprocess_images
     from clipft.scoring import similarity_difference
@@ -47,10 +48,18 @@ def main() -> int:
     from clipft.tasks import resolve_tasks
 
     task = resolve_tasks(args.task)[0]
-    scorer = ClipScorer(ModelConfig(architecture=args.model), task.t1, task.t2)
+    scorer = ClipScorer(
+        ModelConfig(architecture=args.model, image_crop=[int(v) for v in args.crop.split(",") if v]), task.t1, task.t2
+    )
     view = model_view(scorer, args.image_size) if args.model_view else None
     world = SimWorld(
-        task, args.trials, image_size=args.image_size, steps=args.steps + 10, substeps=args.substeps, view=view
+        task,
+        args.trials,
+        image_size=args.image_size,
+        steps=args.steps + 10,
+        substeps=args.substeps,
+        view=view,
+        mesh_cell=FAST_MESH_CELL if view is not None else 0.0,  # as eval's fast path
     )
     variations = [Variation.for_episode(0, trial) for trial in range(args.trials)]
     times: dict[str, float] = defaultdict(float)
@@ -64,6 +73,8 @@ def main() -> int:
     def render(scene) -> np.ndarray:
         scene.open_renderer()
         renderer = scene._renderer
+        if scene._cull is not None:  # set up by the first frame (world.reset) of a view
+            timed("frustum cull", scene._cull.apply, scene.env.data)
         timed("scene update (mjv_updateScene)", renderer.update_scene, scene.env.data, camera=scene.camera)
         if scene._box is not None:
             timed("scene update (mjv_updateScene)", narrow_frustum, renderer.scene, scene._box)

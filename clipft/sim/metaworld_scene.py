@@ -145,19 +145,19 @@ class FrustumCull:
     def __init__(self, render_model, camera) -> None:
         """``render_model``: the renderer's own model (its ``geom_group`` is rewritten each frame);
         ``camera``: the scene's ``mjvGLCamera`` after ``mjv_updateScene`` (and ``narrow_frustum``)."""
-        self.model = render_model
-        self.groups = render_model.geom_group.copy()
+        self.group = render_model.geom_group  # a view of the model's array: writes go to MuJoCo
+        self.groups = self.group.copy()
         self.candidates = np.flatnonzero(
             np.isin(render_model.geom_type, self._CULLABLE) & (self.groups < HIDDEN_GEOM_GROUP)
         )
-        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float64)
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float64).T
         aabb = render_model.geom_aabb[self.candidates]
-        self.corners = aabb[:, None, :3] + signs[None] * aabb[:, None, 3:]  # (G, 8, 3), geom frame
+        self.corners = aabb[:, :3, None] + signs[None] * aabb[:, 3:, None]  # (G, 3, 8), geom frame
         forward, up = np.array(camera.forward, dtype=np.float64), np.array(camera.up, dtype=np.float64)
         right, near = np.cross(forward, up), float(camera.frustum_near)
         half = (camera.frustum_top - camera.frustum_bottom) / 2  # square viewport: half width = half height
         left, right_edge = camera.frustum_center - half, camera.frustum_center + half
-        self.origin = np.array(camera.pos, dtype=np.float64)
+        self.origin = np.array(camera.pos, dtype=np.float64)[None, :, None]
         # outward normals of the left, right, bottom, top and near planes, and their offsets
         self.normals = np.stack(
             [
@@ -167,21 +167,21 @@ class FrustumCull:
                 up - (camera.frustum_top / near) * forward,
                 -forward,
             ]
-        )
-        self.offsets = np.array([0.0, 0.0, 0.0, 0.0, near])
+        )[None]
+        self.offsets = np.array([0.0, 0.0, 0.0, 0.0, near])[None, :, None]
 
     def outside(self, data) -> np.ndarray:
         """Ids of the candidate geoms wholly outside the frustum in ``data``'s state."""
         rotations = data.geom_xmat[self.candidates].reshape(-1, 3, 3)
-        world = data.geom_xpos[self.candidates, None, :] + np.einsum("gij,gkj->gki", rotations, self.corners)
-        beyond = (world - self.origin) @ self.normals.T + self.offsets > 0  # (G, 8, planes)
-        return self.candidates[beyond.all(axis=1).any(axis=1)]
+        world = data.geom_xpos[self.candidates, :, None] + rotations @ self.corners  # (G, 3, 8)
+        beyond = self.normals @ (world - self.origin) + self.offsets > 0  # (G, planes, 8)
+        return self.candidates[beyond.all(axis=2).any(axis=1)]
 
     def apply(self, data) -> int:
         """Hide the geoms outside the frustum for the next ``mjv_updateScene``; how many were hidden."""
         hidden = self.outside(data)
-        self.model.geom_group[:] = self.groups
-        self.model.geom_group[hidden] = HIDDEN_GEOM_GROUP
+        self.group[:] = self.groups
+        self.group[hidden] = HIDDEN_GEOM_GROUP
         return len(hidden)
 
 
