@@ -18,6 +18,7 @@ def test_every_recipe_parses_and_validates():
         "demo.yaml",
         "multitask.yaml",
         "smoke.yaml",
+        "tiny-multitask-round2.yaml",
         "tiny-multitask.yaml",
         "tiny-rearrange.yaml",
     ]
