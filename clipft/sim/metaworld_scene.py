@@ -340,6 +340,7 @@ class MetaWorldScene:
         self._cull: FrustumCull | None = None  # a view's frustum, set up on the first frame
         self._flip = camera in FLIPPED_CAMERAS
         self._box = view.box(self._flip) if view is not None else None
+        self._fixed_camera = is_fixed_camera(model, camera)
 
     def reset(self, variation: Variation) -> Observation:
         """Reset into a task variation and return the first (fresh) observation."""
@@ -396,16 +397,12 @@ class MetaWorldScene:
         lockstep batch), saving a copy.
         """
         self.open_renderer()
+        if self._cull is None and self._box is not None and self._fixed_camera:
+            self._update_scene()  # the view's frustum, read once: the camera does not move
+            self._cull = FrustumCull(self._renderer.model, self._renderer.scene.camera[0])
         if self._cull is not None:
             self._cull.apply(self.env.data)
-        self._renderer.update_scene(self.env.data, camera=self.camera)
-        if self._box is not None:
-            narrow_frustum(self._renderer.scene, self._box)
-            if self._cull is None and is_fixed_camera(self.env.model, self.camera):
-                self._cull = FrustumCull(self._renderer.model, self._renderer.scene.camera[0])
-                self._cull.apply(self.env.data)
-                self._renderer.update_scene(self.env.data, camera=self.camera)
-                narrow_frustum(self._renderer.scene, self._box)
+        self._update_scene()
         image = self._renderer.render()
         if self._flip:
             image = image[::-1, ::-1]
@@ -413,6 +410,12 @@ class MetaWorldScene:
             return np.ascontiguousarray(image)
         out[...] = image
         return out
+
+    def _update_scene(self) -> None:
+        """MuJoCo's scene of the current state from this camera, narrowed to the view if there is one."""
+        self._renderer.update_scene(self.env.data, camera=self.camera)
+        if self._box is not None:
+            narrow_frustum(self._renderer.scene, self._box)
 
     def success_distance(self, observation: Observation) -> float:
         """Handle-to-target distance along the handle's motion (the paper's success rule)."""
