@@ -175,6 +175,30 @@ def test_a_view_dataset_stores_what_the_eval_fast_path_renders_and_trains_as_it_
         collect(CollectConfig(**{**cfg.__dict__, "view_size": 64, "resume": True}), progress_factory=Progress())
 
 
+@pytest.mark.parametrize("name", list(PAPER_TASKS))
+def test_a_step_without_the_reward_reaches_the_same_state_and_success(name):
+    """Collection steps with evaluate=False and asks for MetaWorld's info only on stored samples."""
+    from clipft.sim.metaworld_scene import MetaWorldScene, Variation
+
+    task = PAPER_TASKS[name]
+    scenes = [MetaWorldScene(task, max_steps=200) for _ in range(2)]
+    try:
+        policy = behaviour_policy(task, CollectConfig(task=name), 0)
+        observations = [scene.reset(Variation(0, 2)) for scene in scenes]
+        policy.reset(observations[0])
+        for _ in range(150):
+            action = policy.act(observations[0])
+            observations[0], info = scenes[0].step(action)
+            observations[1], none = scenes[1].step(action, evaluate=False)
+            assert none is None
+            np.testing.assert_array_equal(observations[1].raw, observations[0].raw)
+            assert scenes[1].evaluate(observations[1], action) == info
+        assert scenes[1].env.curr_path_length == scenes[0].env.curr_path_length == 150
+    finally:
+        for scene in scenes:
+            scene.close()
+
+
 def test_interrupted_run_resumes_to_exactly_m_with_the_same_samples(tmp_path):
     samples = 260
     reference = collect(

@@ -19,7 +19,8 @@ from clipft.workers import call_in_process
 def measure_render_and_physics(
     task_name: str, image_size: int, frames: int = 300, steps: int = 3000, view_size: int = 0, view_crop=()
 ) -> dict:
-    """Render-only frames/s and physics-only env.step/s of one scene, in this process; with
+    """Render-only frames/s and physics-only steps/s of one scene (the collection's step: MetaWorld's
+    physics and observation, its reward left for the stored steps), in this process; with
     ``view_size``, the scene renders the view a ``--view-size`` collection stores."""
     from clipft.collect.config import CollectConfig
     from clipft.collect.episodes import collection_scene
@@ -45,7 +46,7 @@ def measure_render_and_physics(
     actions = rng.uniform(-1, 1, (steps, 4)).astype(np.float32)
     start = time.perf_counter()
     for action in actions:
-        scene.env.step(action)
+        scene.step(action, evaluate=False)
     physics_rate = steps / (time.perf_counter() - start)
     scene.close()
     return {"render_only_frames_per_s": render_rate, "physics_only_steps_per_s": physics_rate}

@@ -54,9 +54,10 @@ def rollout(scene, policy, task: TaskSpec, cfg: CollectConfig, episode: int, sto
         if stop:
             return
         action = policy.act(observation)
-        observation, info = scene.step(action)
+        observation, _ = scene.step(action, evaluate=False)
         y = float(np.float32(observation.y))
         if abs(y - y_previous) > cfg.threshold:
+            info = scene.evaluate(observation, action)
             distance = scene.success_distance(observation)
             yield sample_frame(
                 image=scene.render(),

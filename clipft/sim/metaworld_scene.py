@@ -353,26 +353,47 @@ class MetaWorldScene:
         raw = self.env._get_obs()
         return Observation.from_env(self.env, raw)
 
-    def step(self, action: np.ndarray, substeps: int = 1) -> tuple[Observation, dict]:
+    def step(self, action: np.ndarray, substeps: int = 1, evaluate: bool = True) -> tuple[Observation, dict | None]:
         """Apply one action (xyz mocap delta in [-1, 1] x 0.01 m, gripper effort) for ``substeps``
         MetaWorld steps; the observation and info are those of the last one.
 
         The first ``substeps - 1`` run only what ``env.step`` does to the physics (mocap action,
         ``frame_skip`` simulation steps, path length, site positions), not its observation and
         reward computation: the same state, about 5x cheaper per step (tested equal).
+        ``evaluate=False`` also skips the last step's reward and success (info None; ``evaluate``
+        gives them later): collection needs them only on the steps it stores.
         """
         action = np.asarray(action, dtype=np.float32)
         env = self.env
         for _ in range(substeps - 1):
-            env.set_xyz_action(action[:3])
-            if env.curr_path_length >= env.max_path_length:
-                raise ValueError("You must reset the env manually once truncate==True")
-            env.do_simulation([action[-1], -action[-1]], n_frames=env.frame_skip)
-            env.curr_path_length += 1
-            for site in env._target_site_config:
-                env._set_pos_site(*site)
-        raw, _reward, _terminated, _truncated, info = env.step(action)
-        return Observation.from_env(env, raw), info
+            self._advance_physics(action)
+        if evaluate:
+            raw, _reward, _terminated, _truncated, info = env.step(action)
+            return Observation.from_env(env, raw), info
+        self._advance_physics(action)
+        if env._did_see_sim_exception:  # as env.step: the last stable observation
+            return Observation.from_env(env, env._last_stable_obs), None
+        self._mujoco.mj_forward(env.model, env.data)
+        space = env.sawyer_observation_space
+        env._last_stable_obs = np.clip(env._get_obs(), a_max=space.high, a_min=space.low, dtype=np.float64)
+        return Observation.from_env(env, env._last_stable_obs), None
+
+    def evaluate(self, observation: Observation, action: np.ndarray) -> dict:
+        """The info ``step(action)`` would have returned for ``observation`` (MetaWorld's success)."""
+        if self.env._did_see_sim_exception:
+            return {"success": False}
+        return self.env.evaluate_state(observation.raw, np.asarray(action, dtype=np.float32))[1]
+
+    def _advance_physics(self, action: np.ndarray) -> None:
+        """What ``env.step`` does to the physics: mocap action, simulation, path length, sites."""
+        env = self.env
+        env.set_xyz_action(action[:3])
+        if env.curr_path_length >= env.max_path_length:
+            raise ValueError("You must reset the env manually once truncate==True")
+        env.do_simulation([action[-1], -action[-1]], n_frames=env.frame_skip)
+        env.curr_path_length += 1
+        for site in env._target_site_config:
+            env._set_pos_site(*site)
 
     def controller_action(self, command: np.ndarray) -> np.ndarray:
         """The controller's per-axis command -> MetaWorld's action: xyz clipped to [-1, 1], the

@@ -324,11 +324,11 @@ class RearrangeScene:
         command = np.asarray(command, dtype=np.float64)[: len(self.limits)]
         return np.clip(command / self.limits, -1.0, 1.0)
 
-    def step(self, action: np.ndarray, substeps: int = 1) -> tuple[Observation, dict]:
+    def step(self, action: np.ndarray, substeps: int = 1, evaluate: bool = True) -> tuple[Observation, dict]:
         """Apply one normalised action (first two entries used) for one control step.
 
-        ``substeps`` is MetaWorld's scene interface; here it changes nothing: the base's arc is
-        integrated exactly and the box moves in a straight line.
+        ``substeps`` and ``evaluate`` are MetaWorld's scene interface; here they change nothing: the
+        base's arc is integrated exactly, the box moves in a straight line, and success is cheap.
         """
         if self._state is None:
             raise RuntimeError("reset the scene before stepping it")
@@ -359,7 +359,7 @@ class RearrangeScene:
         self.steps_taken += 1
         self._sync()
         observation = self._observation()
-        return observation, {"success": self.success_distance(observation) <= self.task.success_distance}
+        return observation, self.evaluate(observation, action)
 
     def _sync(self) -> None:
         state = self._state
@@ -384,6 +384,10 @@ class RearrangeScene:
             raw=raw,
             control_position=control,
         )
+
+    def evaluate(self, observation: Observation, action: np.ndarray) -> dict:
+        """The info of the step that gave ``observation`` (as MetaWorld's scene)."""
+        return {"success": self.success_distance(observation) <= self.task.success_distance}
 
     def success_distance(self, observation: Observation) -> float:
         return success_distance(self.task.name, observation.object_position, observation.target_position)
