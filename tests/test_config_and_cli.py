@@ -77,7 +77,8 @@ def test_every_dataset_spec_parses_and_validates():
         kinds.append(MovesConfig if first.startswith("# Run: clipft collect-moves") else CollectConfig)
         cfg = _parse_config(kinds[-1], [str(spec)])
         cfg.validate()
-    assert kinds.count(MovesConfig) == 6  # the demo's move datasets, the six tasks' (training, held out, round 2)
+    # the demo's move datasets, the six tasks' (training, held out, round 2), the twins' (training, held out)
+    assert kinds.count(MovesConfig) == 8
     six = _parse_config(CollectConfig, [str(REPO / "datasets" / "metaworld-6task.yaml")])
     assert len(six.tasks()) == 6 and six.samples * 6 >= 100_000
 

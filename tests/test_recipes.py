@@ -20,6 +20,7 @@ def test_every_recipe_parses_and_validates():
         "smoke.yaml",
         "tiny-multitask-round2.yaml",
         "tiny-multitask.yaml",
+        "tiny-rearrange-moves.yaml",
         "tiny-rearrange.yaml",
     ]
     for recipe in recipes:
