@@ -1,10 +1,11 @@
-# Run: clipft collect datasets/rearrange.yaml && clipft collect datasets/rearrange-heldout.yaml && clipft train recipes/tiny-rearrange.yaml && clipft eval eval/rearrange-sim.yaml
+# Run: clipft collect datasets/rearrange.yaml && clipft collect datasets/rearrange-heldout.yaml && clipft train recipes/tiny-rearrange.yaml && clipft collect-moves datasets/rearrange-moves.yaml && clipft train recipes/tiny-rearrange-moves.yaml && clipft eval eval/rearrange-sim.yaml
 # Simulated twins of the paper's real-robot tasks (section 5, Tables 7-8): chair- and box-rearrangement,
 # the paper's protocol of 5 initial positions x 6 trials, 200 steps of 0.2 s (chair) and 50 of 1.0 s (box),
 # each task's own gains (c = 0.1, c = 0.02); the tiny model (16-px patches at 160 px) fine-tuned on 4,000 samples per twin.
 # 150 trials: the protocol five times, on the initial positions of seeds 0-4 (one 30-trial cell moves by
 # 0.3 on random moves alone); table.md gives each seed's 30 trials and the pooled rate with its interval.
-# The last column drives the same model with clipft's follow controller. --trials=30 runs the paper's protocol once.
+# The fourth column drives the same model with clipft's follow controller; the fifth is the model of
+# recipes/tiny-rearrange-moves.yaml with the paper's controller. --trials=30 runs the paper's protocol once.
 tasks: chair-rearrangement,box-rearrangement
 trials: 150
 steps: 0
@@ -31,6 +32,12 @@ scorers:
   model:
     architecture: clipft-tiny-p16-160
     pretrained: local-dir:outputs/runs/tiny-rearrange/export
+# recipes/tiny-rearrange-moves.yaml's model (move pairs from the twins' controller moves) with the paper's controller
+- name: tiny (move pairs), paper's controller
+  kind: clip
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange-moves/export
 text_accuracy_datasets:
 - outputs/datasets/rearrange-heldout/chair-rearrangement
 - outputs/datasets/rearrange-heldout/box-rearrangement
