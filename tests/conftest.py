@@ -56,9 +56,14 @@ class FakeScene:
         self.step_index = 0
         return self._observation()
 
-    def step(self, action):
+    def step(self, action, substeps: int = 1, evaluate: bool = True):
         self.step_index += 1
-        return self._observation(), {"success": False}
+        observation = self._observation()
+        return observation, self.evaluate(observation, action) if evaluate else None
+
+    def evaluate(self, observation, action) -> dict:
+        """The simulator's own success (within 1 cm), as MetaWorldScene.evaluate."""
+        return {"success": self.success_distance(observation) < 0.01}
 
     def render(self) -> np.ndarray:
         return np.full((self.image_size, self.image_size, 3), self.step_index % 256, dtype=np.uint8)

@@ -55,6 +55,11 @@ def test_frames_carry_positions_success_and_text():
     assert last["object_position"].dtype == np.float32 and last["object_position"].shape == (3,)
 
 
+def test_a_stored_frame_carries_the_simulators_success_of_its_own_step():
+    frames = collect_frames([0.2, 0.1, 0.005, 0.1], threshold=0.001)
+    assert [bool(frame["metaworld_success"][0]) for frame in frames] == [False, True, False]
+
+
 def test_stop_request_ends_a_rollout_at_the_next_step():
     stop = StopRequest()
     cfg = CollectConfig(threshold=0.001, episode_steps=5)
