@@ -3,7 +3,8 @@
 Workers are spawned, not forked (EGL contexts and MuJoCo do not survive a fork). The parent keeps
 the decision to stop: a worker turns SIGINT/SIGTERM into the shared stop event, and also stops at
 its next safe point when its parent died, instead of running on beside the run that resumes it.
-Each worker reports progress (counts) on one queue that the parent feeds to its progress bar.
+Each worker reports progress (counts) on one queue that the parent feeds to its progress bar;
+anything else a worker puts there goes to the parent's ``on_message`` (e.g. "my shard is done").
 ``--workers 0`` (the default) asks for one process per available core, no more than the run has
 units of work to split (``resolve_workers``).
 """
@@ -60,15 +61,18 @@ def run_workers(
     *,
     args: tuple = (),
     finish: Callable[[], None] | None = None,
+    on_message: Callable[[object], None] | None = None,
     name: str,
     kept: str,
 ) -> None:
     """Run ``target(share, worker, stop, report, *args)`` in one spawned process per non-empty share
     (worker = the share's index), feeding the counts each passes to ``report`` to ``progress``.
 
-    ``stop`` is the parent's StopRequest on a ``stop_event()``. The processes are joined however
-    the wait ends, then ``finish()`` runs (e.g. folding the workers' results into the run's); a
-    worker that failed raises a RuntimeError naming ``name`` workers and what was ``kept``.
+    ``stop`` is the parent's StopRequest on a ``stop_event()``. Reports that are not counts go to
+    ``on_message`` in the parent while the workers run; if it raises, the workers are asked to stop.
+    The processes are joined however the wait ends, then ``finish()`` runs (e.g. folding the
+    workers' results into the run's); a worker that failed raises a RuntimeError naming ``name``
+    workers and what was ``kept``.
     """
     context = spawn_context()
     queue = context.Queue()
@@ -79,7 +83,7 @@ def run_workers(
             process.start()
             processes.append(process)
     try:
-        supervise(processes, queue, progress)
+        supervise(processes, queue, progress, on_message, on_failure=stop.event.set)
     finally:
         if finish is not None:
             finish()
@@ -88,25 +92,34 @@ def run_workers(
         raise RuntimeError(f"{len(failed)} {name} worker(s) failed (exit codes {failed}); {kept}")
 
 
-def _drain(queue, progress) -> None:
+def _drain(queue, progress, on_message) -> None:
     while True:
         try:
-            progress.update(queue.get_nowait())
+            item = queue.get_nowait()
         except Exception:  # queue.Empty
             return
+        if isinstance(item, int) or on_message is None:
+            progress.update(item)
+        else:
+            on_message(item)
 
 
-def supervise(processes, queue, progress) -> None:
-    """Wait for worker processes, feeding the counts they put on ``queue`` to ``progress``;
-    the processes are joined and the queue drained however the wait ends."""
+def supervise(processes, queue, progress, on_message=None, on_failure=None) -> None:
+    """Wait for worker processes, feeding the counts they put on ``queue`` to ``progress`` and
+    other reports to ``on_message``; if the wait fails, ``on_failure()`` runs first (asking the
+    workers to stop), then the processes are joined and the queue drained however the wait ends."""
     try:
         while any(process.is_alive() for process in processes):
-            _drain(queue, progress)
+            _drain(queue, progress, on_message)
             time.sleep(0.1)
+    except BaseException:
+        if on_failure is not None:
+            on_failure()
+        raise
     finally:
         for process in processes:
             process.join()
-        _drain(queue, progress)
+        _drain(queue, progress, on_message)
 
 
 def call_in_process(function: Callable, *args, cpus: set[int] | None = None):

@@ -257,6 +257,18 @@ def test_two_workers_merge_into_one_dataset(tmp_path):
     assert DatasetMeta.read(result.root).samples_target == 200
 
 
+def test_each_tasks_shards_merge_while_the_workers_collect_the_next(tmp_path):
+    first = tmp_path / "drawer-close"
+    seen = []  # at each progress update: is the first task's merged dataset there yet?
+    cfg = CollectConfig(task="drawer-close,window-close", samples=120, output=str(tmp_path), workers=2, **SMALL)
+    results = collect(cfg, progress_factory=Progress(on_update=lambda _: seen.append(first.exists())))
+    assert [result.samples for result in results] == [120, 120]
+    assert results[0].root == first
+    assert True in seen  # merged before the workers ended (the final merge runs after the last update)
+    assert load(first, "drawer-close").num_frames == 120
+    assert not (tmp_path / ".shards").exists()
+
+
 def test_shards_over_machines_merge(tmp_path):
     from clipft.cli import main
 

@@ -1,6 +1,7 @@
 """clipft.workers: spawned workers report progress, see the parent's stop, and failures are named."""
 
 import os
+import time
 
 import pytest
 
@@ -26,6 +27,15 @@ def _fail_in_worker_one(share, worker, stop, report):
     if worker == 1:
         raise SystemExit(3)
     report(len(share))
+
+
+def _message_then_wait_for_stop(share, worker, stop, report):
+    report("shard done")
+    for _ in range(300):  # 30 s at most: the parent's failed on_message must stop us sooner
+        if stop:
+            break
+        time.sleep(0.1)
+    report(1 if stop else 0)
 
 
 def _affinity():
@@ -67,6 +77,28 @@ def test_a_worker_sees_the_parents_stop_and_a_failed_worker_is_named_after_finis
         )
     assert str(failure.value) == "1 collection worker(s) failed (exit codes [3]); their rollouts were kept in X"
     assert finished == [1]
+
+
+def test_other_reports_go_to_on_message_and_its_failure_stops_the_workers():
+    counts, messages, finished = Counts(), [], []
+
+    def on_message(message):
+        messages.append(message)
+        raise ValueError("merge failed")
+
+    with StopRequest(stop_event()) as stop, pytest.raises(ValueError, match="merge failed"):
+        run_workers(
+            _message_then_wait_for_stop,
+            [[1]],
+            stop,
+            counts,
+            finish=lambda: finished.append(1),
+            on_message=on_message,
+            name="t",
+            kept="",
+        )
+    assert messages == ["shard done"] and finished == [1]
+    assert counts.total == 1  # the worker saw the stop that the failure set, and its count still arrived
 
 
 def test_call_in_process_returns_the_childs_answer_pinned_to_the_cpus():

@@ -33,6 +33,14 @@ def rollout_units(remaining: list[int], episode_steps: int) -> int:
 
 
 @dataclass(frozen=True)
+class ShardDone:
+    """A worker's report: its shard of ``task`` is finalized (filled, or cut short by a stop)."""
+
+    task: str
+    worker: int
+
+
+@dataclass(frozen=True)
 class ShardJob:
     """One worker's share of one task: fill ``root`` to ``target`` samples after the ``used`` rollouts."""
 
@@ -50,6 +58,7 @@ def _worker(jobs: list[ShardJob], worker: int, stop: StopRequest, report, cfg: C
             break
         episodes = episode_schedule(set(job.used), cfg.shard_index_and_count(), worker, cfg.workers)
         fill_dataset(Path(job.root), job.task, cfg, job.target, episodes, stop, report)
+        report(ShardDone(job.task.name, worker))
 
 
 def _shard_folder(cfg: CollectConfig, task: TaskSpec) -> Path:
@@ -59,13 +68,16 @@ def _shard_folder(cfg: CollectConfig, task: TaskSpec) -> Path:
 def collect_parallel(
     tasks: list[TaskSpec], cfg: CollectConfig, targets: dict[str, int], stop: StopRequest, progress
 ) -> None:
-    """Collect every task with ``cfg.workers`` processes (started once), then merge each task's shards.
+    """Collect every task with ``cfg.workers`` processes (started once), merging each task's shards.
 
-    Worker w fills OUTPUT/.shards/<task>/worker-w for each task in turn; the shards are merged
-    into OUTPUT/<task> with LeRobot's aggregation when the workers end (normally, on an
-    interrupt, or on an error). Shards left by a killed run were merged before (``collect``).
+    Worker w fills OUTPUT/.shards/<task>/worker-w for each task in turn. Once every worker has
+    finished a task, the parent merges its shards into OUTPUT/<task> with LeRobot's aggregation
+    while the workers collect the next task; whatever is left is merged when the workers end
+    (normally, on an interrupt, or on an error). Shards left by a killed run were merged before
+    (``collect``).
     """
     jobs: list[list[ShardJob]] = [[] for _ in range(cfg.workers)]
+    running: dict[str, set[int]] = {task.name: set() for task in tasks}  # workers still filling a shard of it
     for task in tasks:
         root, shard_folder = cfg.task_root(task), _shard_folder(cfg, task)
         stored, used = stored_rollouts(root)
@@ -75,17 +87,33 @@ def collect_parallel(
             if share:
                 shard_root = shard_folder / f"worker-{worker}"
                 jobs[worker].append(ShardJob(task, str(shard_root), share, tuple(sorted(used))))
+                running[task.name].add(worker)
     if not any(jobs):
         return
+    by_name = {task.name: task for task in tasks}
+    merged: set[str] = set()
+
+    def merge_task(task: TaskSpec) -> None:
+        root = cfg.task_root(task)
+        merge_leftover_shards(task, cfg, targets[task.name], tidy=False)
+        if root.exists():  # record the run that last extended the dataset
+            meta = DatasetMeta.read(root)
+            meta.config = dataclasses.asdict(cfg)
+            meta.write(root)
+        merged.add(task.name)
+
+    def shard_done(message: ShardDone) -> None:
+        running[message.task].discard(message.worker)
+        if not running[message.task] and not stop:
+            merge_task(by_name[message.task])
 
     def merge_shards() -> None:
         for task in tasks:
-            root = cfg.task_root(task)
-            merge_leftover_shards(task, cfg, targets[task.name])
-            if root.exists():  # record the run that last extended the dataset
-                meta = DatasetMeta.read(root)
-                meta.config = dataclasses.asdict(cfg)
-                meta.write(root)
+            if task.name not in merged:
+                merge_task(task)
+        shards = Path(cfg.output) / SHARDS_FOLDER
+        if shards.is_dir() and not any(shards.iterdir()):
+            shards.rmdir()
 
     run_workers(
         _worker,
@@ -94,17 +122,19 @@ def collect_parallel(
         progress,
         args=(cfg,),
         finish=merge_shards,
+        on_message=shard_done,
         name="collection",
         kept=f"their completed rollouts were kept in {cfg.output}",
     )
 
 
-def merge_leftover_shards(task: TaskSpec, cfg: CollectConfig, target: int) -> None:
+def merge_leftover_shards(task: TaskSpec, cfg: CollectConfig, target: int, tidy: bool = True) -> None:
     """Merge worker shards (from this or an interrupted earlier run) into OUTPUT/<task>, whatever
     the worker count of this run (a resume may run on fewer workers than the run that was killed).
 
     Shards of a killed run are repaired first; shards whose rollouts the dataset already holds
-    (a run killed after merging, before removing them) are skipped.
+    (a run killed after merging, before removing them) are skipped. ``tidy`` removes OUTPUT/.shards
+    once it is empty (not while workers may be creating their next task's shards in it).
     """
     root, shard_folder = cfg.task_root(task), _shard_folder(cfg, task)
     recover_merge(root)
@@ -124,5 +154,5 @@ def merge_leftover_shards(task: TaskSpec, cfg: CollectConfig, target: int) -> No
         sources = ([root] if root.exists() else []) + shards
         merge_datasets(sources, root, repo_id_for(task.name), samples_target=target)
     shutil.rmtree(shard_folder)
-    if not any(shard_folder.parent.iterdir()):
+    if tidy and not any(shard_folder.parent.iterdir()):
         shard_folder.parent.rmdir()
