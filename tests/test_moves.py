@@ -335,3 +335,21 @@ def test_a_move_dataset_cut_by_a_kill_resumes_to_the_same_moves(recorded_moves, 
     order = np.lexsort((actual["rollout_step"].reshape(-1), actual["rollout_episode"].reshape(-1)))
     for column in columns:
         np.testing.assert_array_equal(actual[column][order], expected[column])
+
+
+def test_tie_pairs_on_a_twin_say_that_its_robot_carries_the_object(monkeypatch):
+    from clipft.tasks import REARRANGE_TASKS
+    from clipft.train import batches
+    from clipft.train.config import TrainConfig
+
+    chair = REARRANGE_TASKS["chair-rearrangement"]
+    frames = move_frames()
+    frames.name, frames.t1, frames.t2 = chair.name, chair.t1, chair.t2
+    frames.columns["object_position"] = frames.columns["robot_position"].clone()  # carried: it moves with the robot
+    monkeypatch.setattr(batches, "load_moves", lambda *args, **kwargs: [frames])
+    cfg = TrainConfig(output="run", data=DataConfig(datasets=["data"], move_datasets=["moves"], tie_pairs=4))
+    with pytest.raises(ConfigError, match="carries its object .*data.tie_pairs=0"):
+        batches.move_pools(cfg, [frames], 4, None)
+    cfg.data.tie_pairs, cfg.data.move_pairs = 0, 4  # its moves still train as move pairs
+    (pool,) = batches.move_pools(cfg, [frames], 4, None)
+    assert len(pool.still) == 0 and len(pool.moving) > 0

@@ -14,6 +14,7 @@ import torch
 
 from clipft.errors import ConfigError
 from clipft.preprocess import normalise_images
+from clipft.tasks import TASKS
 from clipft.train.config import TrainConfig
 from clipft.train.data import TaskFrames, sample_groups, sample_pairs
 from clipft.train.moves import Moves, find_moves, load_moves
@@ -106,6 +107,12 @@ def move_pools(cfg: TrainConfig, tasks: list[TaskFrames], image_size: int, crop)
         moves = find_moves(frames)
         still = _select(moves, moves.still)
         moving = _select(moves, moves.changed)
+        spec = TASKS.get(task.name)
+        if cfg.data.tie_pairs and not len(still) and spec is not None and spec.simulator == "rearrange":
+            raise ConfigError(
+                f"data.tie_pairs: the robot of task {task.name} carries its object (a twin), so none of its moves leaves "
+                "the object still; train it without tie pairs (data.tie_pairs=0; data.move_pairs uses its moves)"
+            )
         if (cfg.data.tie_pairs and not len(still)) or (cfg.data.move_pairs and not len(moving)):
             raise ConfigError(
                 f"data.move_datasets: task {task.name} has {len(still)} moves of the arm alone and {len(moving)} "
