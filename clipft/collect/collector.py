@@ -22,7 +22,13 @@ from clipft.collect.config import CollectConfig
 from clipft.collect.dataset import CLIPFT_META, DatasetMeta
 from clipft.collect.episodes import collection_scene, fill_dataset, quiet_libraries
 from clipft.collect.merge import recover_merge
-from clipft.collect.parallel import collect_parallel, merge_leftover_shards, rollout_units, shard_target
+from clipft.collect.parallel import (
+    collect_parallel,
+    merge_leftover_shards,
+    remove_empty_shards_folder,
+    rollout_units,
+    shard_target,
+)
 from clipft.collect.publish import push_dataset
 from clipft.collect.resume import check_resumable, episode_schedule, repair_for_resume, stored_rollouts
 from clipft.errors import ConfigError
@@ -67,6 +73,7 @@ def collect(cfg: CollectConfig, progress_factory=None) -> list[TaskResult]:
     targets = {task.name: shard_target(cfg.samples, shard_index, shard_count) for task in tasks}
     for task in tasks:
         merge_leftover_shards(task, cfg, targets[task.name])  # left by a killed run with workers
+    remove_empty_shards_folder(cfg)
     already = {task.name: stored_rollouts(cfg.task_root(task))[0] for task in tasks}
     units = rollout_units([targets[name] - already[name] for name in targets], cfg.episode_steps)
     cfg = dataclasses.replace(cfg, workers=resolve_workers(cfg.workers, units))  # recorded in meta/clipft.json

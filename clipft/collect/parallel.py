@@ -91,16 +91,14 @@ def collect_parallel(
     if not any(jobs):
         return
     by_name = {task.name: task for task in tasks}
-    merged: set[str] = set()
 
     def merge_task(task: TaskSpec) -> None:
         root = cfg.task_root(task)
-        merge_leftover_shards(task, cfg, targets[task.name], tidy=False)
+        merge_leftover_shards(task, cfg, targets[task.name])  # nothing left to do for a task merged already
         if root.exists():  # record the run that last extended the dataset
             meta = DatasetMeta.read(root)
             meta.config = dataclasses.asdict(cfg)
             meta.write(root)
-        merged.add(task.name)
 
     def shard_done(message: ShardDone) -> None:
         running[message.task].discard(message.worker)
@@ -109,11 +107,8 @@ def collect_parallel(
 
     def merge_shards() -> None:
         for task in tasks:
-            if task.name not in merged:
-                merge_task(task)
-        shards = Path(cfg.output) / SHARDS_FOLDER
-        if shards.is_dir() and not any(shards.iterdir()):
-            shards.rmdir()
+            merge_task(task)
+        remove_empty_shards_folder(cfg)
 
     run_workers(
         _worker,
@@ -128,13 +123,13 @@ def collect_parallel(
     )
 
 
-def merge_leftover_shards(task: TaskSpec, cfg: CollectConfig, target: int, tidy: bool = True) -> None:
+def merge_leftover_shards(task: TaskSpec, cfg: CollectConfig, target: int) -> None:
     """Merge worker shards (from this or an interrupted earlier run) into OUTPUT/<task>, whatever
     the worker count of this run (a resume may run on fewer workers than the run that was killed).
 
     Shards of a killed run are repaired first; shards whose rollouts the dataset already holds
-    (a run killed after merging, before removing them) are skipped. ``tidy`` removes OUTPUT/.shards
-    once it is empty (not while workers may be creating their next task's shards in it).
+    (a run killed after merging, before removing them) are skipped. OUTPUT/.shards itself stays
+    (workers may be creating their next task's shards in it): ``remove_empty_shards_folder``.
     """
     root, shard_folder = cfg.task_root(task), _shard_folder(cfg, task)
     recover_merge(root)
@@ -154,5 +149,10 @@ def merge_leftover_shards(task: TaskSpec, cfg: CollectConfig, target: int, tidy:
         sources = ([root] if root.exists() else []) + shards
         merge_datasets(sources, root, repo_id_for(task.name), samples_target=target)
     shutil.rmtree(shard_folder)
-    if tidy and not any(shard_folder.parent.iterdir()):
-        shard_folder.parent.rmdir()
+
+
+def remove_empty_shards_folder(cfg: CollectConfig) -> None:
+    """Remove OUTPUT/.shards once no task's shards are left in it."""
+    shards = Path(cfg.output) / SHARDS_FOLDER
+    if shards.is_dir() and not any(shards.iterdir()):
+        shards.rmdir()

@@ -107,16 +107,19 @@ def move_pools(cfg: TrainConfig, tasks: list[TaskFrames], image_size: int, crop)
         moves = find_moves(frames)
         still = _select(moves, moves.still)
         moving = _select(moves, moves.changed)
-        spec = TASKS.get(task.name)
-        if cfg.data.tie_pairs and not len(still) and spec is not None and spec.simulator == "rearrange":
-            raise ConfigError(
-                f"data.tie_pairs: the robot of task {task.name} carries its object (a twin), so none of its moves leaves "
-                "the object still; train it without tie pairs (data.tie_pairs=0; data.move_pairs uses its moves)"
+        no_ties = bool(cfg.data.tie_pairs) and not len(still)
+        if no_ties or (cfg.data.move_pairs and not len(moving)):
+            spec = TASKS.get(task.name)
+            carried = no_ties and spec is not None and spec.simulator == "rearrange"  # the twins' robots carry it
+            advice = (
+                "its robot carries its object (a twin), so no move leaves it still: train it without tie pairs "
+                "(data.tie_pairs=0; data.move_pairs uses its moves)"
+                if carried
+                else "record more trials with `clipft collect-moves`"
             )
-        if (cfg.data.tie_pairs and not len(still)) or (cfg.data.move_pairs and not len(moving)):
             raise ConfigError(
                 f"data.move_datasets: task {task.name} has {len(still)} moves of the arm alone and {len(moving)} "
-                "moves of the object; record more trials with `clipft collect-moves`"
+                f"moves of the object; {advice}"
             )
         pools.append(MovePool(frames, still, moving))
     return pools
