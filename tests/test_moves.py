@@ -116,6 +116,11 @@ def test_pair_loss_adds_the_weighted_tie_term():
     margin = similarity_difference(features[[10, 11]], features[[8, 9]], torch.eye(3)[:2])
     assert margin.abs().min() > 0
     assert float(with_ties - base) == pytest.approx(5.0 * float(margin.pow(2).mean()), rel=1e-5)
+    # graded move pairs among them: each is driven to its own target instead of 0
+    pairs.tie_target = torch.tensor([0.0, 0.25], dtype=torch.float64)
+    graded, _ = pair_loss(SumEncoder(), pairs, None, rows, "cpu", False, tie_weight=5.0)
+    expected = 5.0 * float((margin - pairs.tie_target.float()).pow(2).mean())
+    assert float(graded - base) == pytest.approx(expected, rel=1e-5) and float(graded) != float(with_ties)
 
 
 def test_add_moves_appends_move_pairs_and_tie_pairs_with_their_frames():
@@ -143,6 +148,42 @@ def test_add_moves_appends_move_pairs_and_tie_pairs_with_their_frames():
     for before, after in zip(batch.tie_first, batch.tie_second, strict=True):
         assert bool(moves.still[(moves.before == index[before]).nonzero().item()])
         assert index[after] == index[before] + 1
+
+
+def test_graded_move_pairs_join_the_ties_with_gain_times_their_change():
+    from clipft.train.batches import MovePool, PairBatch, _select, add_moves
+
+    frames = move_frames()
+    frames.images = torch.arange(len(frames), dtype=torch.uint8).view(-1, 1, 1, 1).expand(-1, 3, 4, 4).contiguous()
+    moves = find_moves(frames)
+    pool = MovePool(frames, _select(moves, moves.still), _select(moves, ~moves.still))
+    pairs = PairBatch(
+        images=torch.zeros((4, 3, 4, 4)),
+        y1=torch.zeros(2),
+        y2=torch.ones(2),
+        task_index=torch.zeros(2, dtype=torch.int64),
+        first=torch.tensor([0, 1]),
+        second=torch.tensor([2, 3]),
+    )
+    mean, std = torch.zeros(1, 3, 1, 1), torch.full((1, 3, 1, 1), 255.0)
+    batch = add_moves(pairs, [pool], 3, 2, torch.Generator().manual_seed(0), mean, std, move_gain=4.0)
+    assert len(batch.y1) == 2 and len(batch.images) == 4 + 2 * (2 + 3)  # no move pair in the paper's loss
+    index = (batch.images[:, 0, 0, 0] * 255 * 255).round().long()
+    before, after = index[batch.tie_first], index[batch.tie_second]
+    assert bool((after == before + 1).all())
+    expected = 4.0 * (frames.y[after] - frames.y[before])
+    moving = torch.tensor([not bool(moves.still[(moves.before == b).nonzero().item()]) for b in before])
+    assert moving.tolist() == [True, True, False, False, False]
+    torch.testing.assert_close(batch.tie_target[moving], expected[moving])
+    assert bool((batch.tie_target[~moving] == 0).all()) and bool((batch.tie_target[moving] != 0).any())
+
+
+def test_move_gain_needs_move_pairs():
+    with pytest.raises(ConfigError, match="move_gain"):
+        DataConfig(datasets=["x"], move_datasets=["m"], move_gain=2.0).validate()
+    with pytest.raises(ConfigError, match="move_gain"):
+        DataConfig(datasets=["x"], move_datasets=["m"], move_pairs=4, move_gain=-1.0).validate()
+    DataConfig(datasets=["x"], move_datasets=["m"], move_pairs=4, move_gain=2.0).validate()
 
 
 @pytest.fixture(scope="module")

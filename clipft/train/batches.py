@@ -79,6 +79,9 @@ class PairBatch:
     tie_first: torch.Tensor | None = None
     """...and the rows of their frames before and after the move in ``images``."""
     tie_second: torch.Tensor | None = None
+    tie_target: torch.Tensor | None = None
+    """...and the R1 - R2 each is driven to: 0 for moves of the arm alone, gain x the change of y for
+    graded move pairs."""
 
 
 @dataclass
@@ -164,9 +167,11 @@ def add_moves(
     std,
     shift: int = 0,
     brightness: float = 0.0,
+    move_gain: float = 0.0,
 ) -> PairBatch:
     """``pairs`` with ``move_pairs`` moving moves added as pairs and ``tie_pairs`` still moves as tie
-    pairs; each move's two frames get one augmentation, as a pair's do."""
+    pairs; each move's two frames get one augmentation, as a pair's do. With ``move_gain`` > 0 the
+    moving moves join the tie pairs instead, with target move_gain x (y after - y before)."""
 
     def frames_of(before, after):
         images = torch.cat([before, after])
@@ -177,24 +182,32 @@ def add_moves(
     images, y1, y2, task_index = [pairs.images], [pairs.y1], [pairs.y2], [pairs.task_index]
     first, second = [pairs.first], [pairs.second]
     offset = len(pairs.images)
+    ties = []  # (tasks, frames before, frames after, target)
     if move_pairs:
         tasks, before, after, y_before, y_after = _draw_moves(pools, move_pairs, "moving", generator)
-        images.append(frames_of(before, after))
-        rows = torch.arange(move_pairs)
-        first.append(offset + rows)
-        second.append(offset + move_pairs + rows)
-        y1.append(y_before)
-        y2.append(y_after)
-        task_index.append(tasks)
-        offset += 2 * move_pairs
+        if move_gain:
+            ties.append((tasks, before, after, move_gain * (y_after - y_before)))
+        else:
+            images.append(frames_of(before, after))
+            rows = torch.arange(move_pairs)
+            first.append(offset + rows)
+            second.append(offset + move_pairs + rows)
+            y1.append(y_before)
+            y2.append(y_after)
+            task_index.append(tasks)
+            offset += 2 * move_pairs
+    if tie_pairs:
+        tasks, before, after, _, _ = _draw_moves(pools, tie_pairs, "still", generator)
+        ties.append((tasks, before, after, torch.zeros(tie_pairs, dtype=torch.float64)))
     batch = PairBatch(
         torch.cat(images), torch.cat(y1), torch.cat(y2), torch.cat(task_index), torch.cat(first), torch.cat(second)
     )
-    if tie_pairs:
-        tasks, before, after, _, _ = _draw_moves(pools, tie_pairs, "still", generator)
-        rows = torch.arange(tie_pairs)
+    if ties:
+        tasks, before, after, target = (torch.cat(parts) for parts in zip(*ties, strict=True))
+        rows = torch.arange(len(tasks))
         batch.images = torch.cat([batch.images, frames_of(before, after)])
-        batch.tie_task, batch.tie_first, batch.tie_second = tasks, offset + rows, offset + tie_pairs + rows
+        batch.tie_task, batch.tie_first, batch.tie_second = tasks, offset + rows, offset + len(tasks) + rows
+        batch.tie_target = target
     return batch
 
 

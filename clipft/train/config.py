@@ -46,6 +46,12 @@ class DataConfig:
     move_pairs: int = 0
     """Moves that changed the distance (consecutive control steps), per step, added to the paper's
     per-pair loss beside its random pairs (not the paper's). 0: off."""
+    move_gain: float = 0.0
+    """Graded move pairs (not the paper's): > 0 takes the move pairs out of the paper's loss and
+    drives each one's R1 - R2 to move_gain x its true change of -distance (m) with the tie term
+    (weight ``tie_weight``). The paper's controller divides R1 - R2 by the move, so a signal in
+    proportion to the change estimates the gradient, and a move the model cannot read costs least
+    at 0. 0: move pairs take the paper's loss."""
     validation_moves: list[str] = field(default_factory=list)
     """Held-out move datasets: the move signal measure (``clipft.train.moves``) is logged beside A at
     every evaluation, so a checkpoint or recipe can be chosen by it."""
@@ -74,6 +80,11 @@ class DataConfig:
             raise ConfigError(
                 f"data.tie_pairs, data.move_pairs and data.tie_weight must be >= 0, got "
                 f"{self.tie_pairs}, {self.move_pairs}, {self.tie_weight}"
+            )
+        if self.move_gain < 0 or (self.move_gain and not self.move_pairs):
+            raise ConfigError(
+                f"data.move_gain grades the move pairs: it must be 0 (off) or > 0 with data.move_pairs > 0, "
+                f"got move_gain={self.move_gain}, move_pairs={self.move_pairs}"
             )
         if (self.tie_pairs or self.move_pairs) and not self.move_datasets:
             raise ConfigError(

@@ -102,8 +102,8 @@ def pair_loss(
 ):
     """Encode every image of the batch in one forward and the prompts once; return (loss, logit scale).
 
-    With tie pairs the loss adds ``tie_weight`` x the mean of (R1 - R2)^2 over them: moves of the
-    arm alone, whose true answer is neither text."""
+    With tie pairs the loss adds ``tie_weight`` x the mean of (R1 - R2 - target)^2 over them: moves
+    of the arm alone (target 0, neither text) and graded move pairs (``data.move_gain``)."""
     features, text_features, scale = encoder(pairs.images.to(device, non_blocking=True), tokens)
     features1, features2 = features[pairs.first.to(device)], features[pairs.second.to(device)]
     targets = pair_targets(pairs.y1, pairs.y2).to(device)
@@ -120,5 +120,6 @@ def pair_loss(
             features[pairs.tie_first.to(device)],
             text_features[text_rows[pairs.tie_task.to(device)]],
         )
-        loss = loss + tie_weight * margin.pow(2).mean()
+        target = 0.0 if pairs.tie_target is None else pairs.tie_target.to(device, margin.dtype)
+        loss = loss + tie_weight * (margin - target).pow(2).mean()
     return loss, scale

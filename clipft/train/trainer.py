@@ -174,6 +174,7 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
                         std,
                         cfg.data.augment_shift,
                         cfg.data.augment_brightness,
+                        cfg.data.move_gain,
                     )
                 with accelerator.accumulate(encoder), accelerator.autocast():
                     loss, scale = pair_loss(
