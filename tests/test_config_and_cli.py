@@ -200,6 +200,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
         "rearrange-sim.yaml",
         "table4.yaml",
         "tiny-finetune.yaml",
+        "tiny-graded.yaml",
     ]
     policy = tmp_path / "policy.zip"
     policy.write_bytes(b"")
