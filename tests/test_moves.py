@@ -123,8 +123,9 @@ def test_pair_loss_adds_the_weighted_tie_term():
     assert float(graded - base) == pytest.approx(expected, rel=1e-5) and float(graded) != float(with_ties)
 
 
-def test_add_moves_appends_move_pairs_and_tie_pairs_with_their_frames():
-    from clipft.train.batches import MovePool, PairBatch, _select, add_moves
+def indexed_pool_and_pairs():
+    """Move frames whose pixels are their frame index, their move pool and a batch of two pairs."""
+    from clipft.train.batches import MovePool, PairBatch, _select
 
     frames = move_frames()
     frames.images = torch.arange(len(frames), dtype=torch.uint8).view(-1, 1, 1, 1).expand(-1, 3, 4, 4).contiguous()
@@ -138,6 +139,13 @@ def test_add_moves_appends_move_pairs_and_tie_pairs_with_their_frames():
         first=torch.tensor([0, 1]),
         second=torch.tensor([2, 3]),
     )
+    return frames, moves, pool, pairs
+
+
+def test_add_moves_appends_move_pairs_and_tie_pairs_with_their_frames():
+    from clipft.train.batches import add_moves
+
+    frames, moves, pool, pairs = indexed_pool_and_pairs()
     mean, std = torch.zeros(1, 3, 1, 1), torch.full((1, 3, 1, 1), 255.0)  # normalised = frame index / 255^2
     batch = add_moves(pairs, [pool], 3, 2, torch.Generator().manual_seed(0), mean, std)
     assert len(batch.images) == 4 + 2 * 2 + 2 * 3 and len(batch.y1) == 2 + 2
@@ -151,20 +159,9 @@ def test_add_moves_appends_move_pairs_and_tie_pairs_with_their_frames():
 
 
 def test_graded_move_pairs_join_the_ties_with_gain_times_their_change():
-    from clipft.train.batches import MovePool, PairBatch, _select, add_moves
+    from clipft.train.batches import add_moves
 
-    frames = move_frames()
-    frames.images = torch.arange(len(frames), dtype=torch.uint8).view(-1, 1, 1, 1).expand(-1, 3, 4, 4).contiguous()
-    moves = find_moves(frames)
-    pool = MovePool(frames, _select(moves, moves.still), _select(moves, ~moves.still))
-    pairs = PairBatch(
-        images=torch.zeros((4, 3, 4, 4)),
-        y1=torch.zeros(2),
-        y2=torch.ones(2),
-        task_index=torch.zeros(2, dtype=torch.int64),
-        first=torch.tensor([0, 1]),
-        second=torch.tensor([2, 3]),
-    )
+    frames, moves, pool, pairs = indexed_pool_and_pairs()
     mean, std = torch.zeros(1, 3, 1, 1), torch.full((1, 3, 1, 1), 255.0)
     batch = add_moves(pairs, [pool], 3, 2, torch.Generator().manual_seed(0), mean, std, move_gain=4.0)
     assert len(batch.y1) == 2 and len(batch.images) == 4 + 2 * (2 + 3)  # no move pair in the paper's loss
