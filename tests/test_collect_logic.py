@@ -136,3 +136,57 @@ def test_collection_units_are_the_fewest_rollouts_the_tasks_need():
     assert rollout_units([301], 300) == 2
     assert rollout_units([150] * 6, 300) == 6
     assert rollout_units([0, -4], 300) == 0  # complete (or over) already
+
+
+def test_batched_image_embedding_gives_lerobots_table_and_is_restored(tmp_path):
+    import lerobot.datasets.lerobot_dataset as lerobot_dataset
+    from lerobot.datasets.utils import embed_images, get_hf_features_from_features
+    from PIL import Image
+
+    import datasets
+    from clipft.collect.dataset import IMAGE_KEY, dataset_features
+    from clipft.collect.writer import batched_image_embedding
+
+    features = get_hf_features_from_features(dataset_features(8))
+    rng = np.random.default_rng(0)
+    paths = []
+    for index in range(5):
+        paths.append(str(tmp_path / f"frame-{index}.png"))
+        Image.fromarray(rng.integers(0, 255, (8, 8, 3), dtype=np.uint8)).save(paths[-1])
+    columns = {
+        key: [[0.5] * feature.length] * 5 if isinstance(feature, datasets.List) else [1] * 5
+        for key, feature in features.items()
+    }
+    columns[IMAGE_KEY] = paths
+
+    def episode():
+        return datasets.Dataset.from_dict(columns, features=features, split="train")
+
+    expected = embed_images(episode()).with_format("arrow")[:]
+    with batched_image_embedding():
+        assert lerobot_dataset.embed_images is not embed_images
+        table = lerobot_dataset.embed_images(episode()).with_format("arrow")[:]
+    assert lerobot_dataset.embed_images is embed_images
+    assert table.equals(expected)
+    assert table.column(IMAGE_KEY)[0]["bytes"].as_py() == open(paths[0], "rb").read()
+
+
+def test_background_merges_return_at_once_wait_at_the_end_and_surface_a_failure():
+    import threading
+
+    from clipft.collect.parallel import BackgroundMerges
+
+    release, merged = threading.Event(), []
+    merges = BackgroundMerges()
+    merges.submit(lambda: (release.wait(5), merged.append("first")))
+    merges.submit(lambda: merged.append("second"))
+    assert merged == []  # both queued while the first one runs: the caller goes on reading progress
+    release.set()
+    merges.wait()
+    assert merged == ["first", "second"]
+
+    failing = BackgroundMerges()
+    failing.submit(lambda: 1 / 0)
+    failing.wait()
+    with pytest.raises(ZeroDivisionError):
+        failing.submit(lambda: None)  # the next task's merge reports the failed one

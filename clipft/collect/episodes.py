@@ -21,7 +21,7 @@ from clipft.collect.config import CollectConfig
 from clipft.collect.dataset import DatasetMeta, create_dataset, open_dataset, sample_frame
 from clipft.collect.integrity import seal_episode
 from clipft.collect.resume import stored_rollouts
-from clipft.collect.writer import sampled_image_statistics
+from clipft.collect.writer import episode_saving
 from clipft.interrupt import StopRequest
 from clipft.tasks import TaskSpec
 
@@ -175,7 +175,7 @@ def fill_dataset(
     meta.config = dataclasses.asdict(cfg)
     meta.samples_target = target
     meta.write(root)
-    with sampled_image_statistics(cfg.image_stats_frames):
+    with episode_saving(cfg.image_stats_frames):
         writer = EpisodeWriter(dataset, on_samples)
         planned = stored
         try:

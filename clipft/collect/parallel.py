@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import shutil
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,6 +52,29 @@ class ShardJob:
     used: tuple[int, ...]
 
 
+class BackgroundMerges:
+    """Merges run one at a time in a thread, so the parent keeps reading the workers' progress
+    (a task's merge takes seconds to a minute) while it merges the task they finished."""
+
+    def __init__(self) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="clipft-merge")
+        self._futures: list[Future] = []
+
+    def submit(self, merge: Callable[[], None]) -> None:
+        """Queue ``merge``; first re-raise the error of a merge that failed (the caller stops the workers)."""
+        self.raise_failed()
+        self._futures.append(self._pool.submit(merge))
+
+    def raise_failed(self) -> None:
+        for future in self._futures:
+            if future.done() and future.exception() is not None:
+                raise future.exception()
+
+    def wait(self) -> None:
+        """Wait for every queued merge; a failed one is left for the caller to retry."""
+        self._pool.shutdown(wait=True)
+
+
 def _worker(jobs: list[ShardJob], worker: int, stop: StopRequest, report, cfg: CollectConfig) -> None:
     """One collection process (``clipft.workers``, spawned once per run): fills its shard of every task."""
     quiet_libraries()
@@ -71,9 +96,9 @@ def collect_parallel(
     """Collect every task with ``cfg.workers`` processes (started once), merging each task's shards.
 
     Worker w fills OUTPUT/.shards/<task>/worker-w for each task in turn. Once every worker has
-    finished a task, the parent merges its shards into OUTPUT/<task> with LeRobot's aggregation
-    while the workers collect the next task; whatever is left is merged when the workers end
-    (normally, on an interrupt, or on an error). Shards left by a killed run were merged before
+    finished a task, the parent merges its shards into OUTPUT/<task> with LeRobot's aggregation, in
+    a thread, while the workers collect the next task; whatever is left (or failed) is merged when
+    the workers end (normally, on an interrupt, or on an error). Shards left by a killed run were merged before
     (``collect``).
     """
     jobs: list[list[ShardJob]] = [[] for _ in range(cfg.workers)]
@@ -100,13 +125,16 @@ def collect_parallel(
             meta.config = dataclasses.asdict(cfg)
             meta.write(root)
 
+    merges = BackgroundMerges()
+
     def shard_done(message: ShardDone) -> None:
         running[message.task].discard(message.worker)
         if not running[message.task] and not stop:
-            merge_task(by_name[message.task])
+            merges.submit(lambda task=by_name[message.task]: merge_task(task))
 
     def merge_shards() -> None:
-        for task in tasks:
+        merges.wait()
+        for task in tasks:  # a merged task has no shards left; a failed merge is retried (and raises)
             merge_task(task)
         remove_empty_shards_folder(cfg)
 

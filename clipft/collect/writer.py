@@ -1,6 +1,7 @@
-"""How clipft writes LeRobot episodes: PNGs encoded in a thread, image statistics from a few frames.
+"""How clipft writes LeRobot episodes: PNGs encoded in a thread, image statistics from a few frames,
+image bytes embedded one episode at a time.
 
-Both keep LeRobot's own formats and computations and only change their cost; sealing each
+All keep LeRobot's own formats and computations and only change their cost; sealing each
 episode for durability is :func:`clipft.collect.integrity.seal_episode`.
 """
 
@@ -66,3 +67,37 @@ def sampled_image_statistics(frames_per_episode: int) -> Iterator[None]:
         yield
     finally:
         lerobot_dataset.compute_episode_stats = original
+
+
+@contextmanager
+def batched_image_embedding() -> Iterator[None]:
+    """Embed an episode's PNG bytes into its table in one call of ``datasets``' ``embed_table_storage``.
+
+    LeRobot's ``embed_images`` maps that same function over the episode one frame at a time, and
+    ``datasets`` rebuilds the table's schema for every frame: most of the cost of saving an episode.
+    Applied to the whole table at once it gives the same table (tested).
+    """
+    import lerobot.datasets.lerobot_dataset as lerobot_dataset
+
+    original = lerobot_dataset.embed_images
+
+    def embed_images(dataset):
+        from datasets.table import embed_table_storage
+
+        original_format = dataset.format
+        embedded = dataset.with_format("arrow").map(embed_table_storage, batched=True, batch_size=None)
+        return embedded.with_format(**original_format)
+
+    lerobot_dataset.embed_images = embed_images
+    try:
+        yield
+    finally:
+        lerobot_dataset.embed_images = original
+
+
+@contextmanager
+def episode_saving(frames_per_episode: int) -> Iterator[None]:
+    """Both of this module's savings for the episodes saved inside: image statistics from
+    ``frames_per_episode`` frames and batched image embedding."""
+    with sampled_image_statistics(frames_per_episode), batched_image_embedding():
+        yield

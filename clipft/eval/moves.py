@@ -164,7 +164,7 @@ def _record_task(task: TaskSpec, root: Path, cfg: MovesConfig, loaded: dict, sto
     from clipft.collect.dataset import DatasetMeta, create_dataset, open_dataset
     from clipft.collect.episodes import EpisodeWriter
     from clipft.collect.resume import stored_rollouts
-    from clipft.collect.writer import sampled_image_statistics
+    from clipft.collect.writer import episode_saving
 
     _, stored = stored_rollouts(root)
     progress.update(len(stored))
@@ -183,7 +183,7 @@ def _record_task(task: TaskSpec, root: Path, cfg: MovesConfig, loaded: dict, sto
     meta.samples_target = len(cfg.scorers) * cfg.trials * ((cfg.steps or task.episode_steps) + 1)
     meta.config = dataclasses.asdict(cfg)
     meta.write(root)
-    with sampled_image_statistics(cfg.image_stats_frames):
+    with episode_saving(cfg.image_stats_frames):
         writer = EpisodeWriter(dataset, lambda frames: progress.update(1))
         try:
             for column, trials in _lockstep_batches(pending, cfg.lockstep):
