@@ -38,6 +38,9 @@ class ScorerConfig:
     follow: bool | None = None
     """This column's controller.follow (clipft's, not the paper's: repeat a gradient move while its own signal
     says it helped), overriding the suite's, with the task's follow gains where it has them (None: the suite's)."""
+    random_sign: bool | None = None
+    """This column's controller.random_sign (an ablation: the signal's size with a random sign),
+    overriding the suite's (None: the suite's)."""
     deterministic: bool = True
     """For kind ppo: act with the policy's mean (sb3's evaluation default); false samples its Gaussian,
     as in training, from each trial's own generator."""
@@ -103,7 +106,7 @@ def check_column_policies(scorers: list[ScorerConfig], task_names: list[str], su
 def column_controller(controller: ControllerConfig, scorer: ScorerConfig, task: TaskSpec | None = None):
     """``controller`` (a suite's or a run's) with the column's ``follow``, then the task's own gains where
     it left a field at its default (e.g. c = 0.02 for box-rearrangement; with follow, the task's follow
-    gains), then the column's ``signal_radius``."""
+    gains), then the column's ``random_sign`` and ``signal_radius``."""
     if scorer.follow is not None:
         controller = dataclasses.replace(controller, follow=scorer.follow)
     if task is not None and task.controller_defaults:
@@ -114,6 +117,8 @@ def column_controller(controller: ControllerConfig, scorer: ScorerConfig, task: 
             if getattr(controller, name) == getattr(defaults, name)
         }
         controller = dataclasses.replace(controller, **kept)
+    if scorer.random_sign is not None:
+        controller = dataclasses.replace(controller, random_sign=scorer.random_sign)
     if scorer.signal_radius is None:
         return controller
     return dataclasses.replace(controller, signal_radius=scorer.signal_radius)

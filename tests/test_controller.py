@@ -87,11 +87,11 @@ class FakeWorld:
         return np.linalg.norm(self.robot - self.target, axis=1)
 
 
-def run_fake(sign: float, steps: int = 400) -> np.ndarray:
+def run_fake(sign: float, steps: int = 400, **changes) -> np.ndarray:
     rng = np.random.default_rng(1)
     world = FakeWorld(20, rng)
     control = RandomizedController(
-        ControllerConfig(approach=False, stuck_escape=False, limits=[1.0, 1.0, 1.0]), 20, rng
+        ControllerConfig(approach=False, stuck_escape=False, limits=[1.0, 1.0, 1.0], **changes), 20, rng
     )
     control.reset(world.robot, world.robot)
     before = world.distance()
@@ -106,6 +106,26 @@ def run_fake(sign: float, steps: int = 400) -> np.ndarray:
 def test_fake_world_reaches_the_goal_with_a_known_sign_scorer_and_fails_flipped():
     assert np.all(run_fake(+1.0) < 0.03)
     assert np.all(run_fake(-1.0) > 0.2)
+
+
+def test_random_sign_keeps_the_signals_size_and_draws_its_sign_from_the_trials_generator():
+    def gradient(random_sign: bool, seed: int) -> np.ndarray:
+        config = ControllerConfig(approach=False, random_sign=random_sign)
+        control = RandomizedController(config, trials=1, rng=[np.random.default_rng(seed)])
+        control.reset(np.zeros((1, 3)), np.zeros((1, 3)))
+        control.step(np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))
+        control.step(np.array([0.001]), np.array([[0.01, 0.02, 0.0]]), np.zeros((1, 3)))
+        return control.last_dv[0]
+
+    kept = gradient(False, 0)
+    flipped = [gradient(True, seed) for seed in range(8)]
+    signs = {float(np.sign(dv[0] / kept[0])) for dv in flipped}
+    assert signs == {-1.0, 1.0}
+    for dv in flipped:
+        np.testing.assert_allclose(np.abs(dv), np.abs(kept))
+    np.testing.assert_array_equal(gradient(True, 3), gradient(True, 3))
+    # with the sign drawn at random, a scorer that knows the way no longer leads the fake world to the goal
+    assert np.mean(run_fake(+1.0, random_sign=True) < 0.03) < 0.5
 
 
 def test_signal_gain_scales_the_scorer_term_only():

@@ -48,3 +48,12 @@ def test_a_columns_signal_radius_overrides_and_a_task_without_gains_keeps_the_co
     assert column_controller(suite, ScorerConfig(), None) == suite
     narrowed = column_controller(suite, ScorerConfig(signal_radius=0.07), BOX)
     assert (narrowed.signal_radius, narrowed.c) == (0.07, 0.3)  # the suite's gain beside the column's radius
+
+
+def test_a_columns_random_sign_overrides_the_suites():
+    drawer = PAPER_TASKS["drawer-open"]
+    assert column_controller(ControllerConfig(), ScorerConfig(random_sign=True), drawer).random_sign
+    assert not column_controller(
+        ControllerConfig(random_sign=True), ScorerConfig(random_sign=False), drawer
+    ).random_sign
+    assert column_controller(ControllerConfig(random_sign=True), ScorerConfig(), drawer).random_sign

@@ -40,6 +40,10 @@ class ControllerConfig:
     """lambda_i: per-axis clip of dV (paper: [1.0, 1.0, 0.1])."""
     signal_gain: float = 1.0
     """Multiplies the scorer's signal before dV (1: the paper; 0: approach and random moves only, an ablation)."""
+    random_sign: bool = False
+    """Not the paper's, an ablation: each step's signal gets a random sign per trial (drawn from the
+    trial's generator), its size kept: what the signal's size alone earns the controller, so that a
+    column's success can be told from the perturbation any signal of that size makes."""
     signal_radius: float = 0.0
     """Use the scorer's signal only while the end effector is within this distance (m) of the
     object; farther away the approach term alone steers (0: always, the paper). Not the paper's:
@@ -136,6 +140,12 @@ class RandomizedController:
         """Per trial: whether the last command repeated a gradient move (``follow``)."""
         self.last_command = np.zeros((self.trials, 3))
 
+    def _random_signs(self) -> np.ndarray:
+        """(K,) +-1, one per trial, from its own generator when each trial has one."""
+        if isinstance(self.rng, np.random.Generator):
+            return self.rng.choice([-1.0, 1.0], size=self.trials)
+        return np.array([generator.choice([-1.0, 1.0]) for generator in self.rng])
+
     def _approach_targets(self, robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
         """x_o, or x_o + [0, 0, lift] for stuck trials (eq. des-pos)."""
         config = self.config
@@ -173,6 +183,8 @@ class RandomizedController:
         if signal.ndim == 1:
             signal = signal[:, None]
         signal = config.signal_gain * signal
+        if config.random_sign:
+            signal = signal * self._random_signs()[:, None]
         if config.signal_radius > 0:
             near = np.linalg.norm(robot - obj, axis=1) <= config.signal_radius
             signal = signal * near[:, None]
