@@ -1,6 +1,7 @@
 # Run: clipft eval eval/demo.yaml --resume   (part of `clipft demo` / `make demo`)
-# The demo's tiny model driving the paper's controller (no gate, no follow) beside the Goal oracle
-# and the signal-free controller, 10 drawer-open trials on MT1 seed 0 (held out from every dataset);
+# The demo's tiny model driving the paper's controller (no gate, no follow) beside the Goal oracle,
+# the signal-free controller and the model's signal with a random sign (its size kept), 10
+# drawer-open trials on MT1 seed 0 (held out from every dataset);
 # text accuracy A on the held-out frames and the move signal measure on held-out controller moves.
 tasks: drawer-open
 trials: 10
@@ -20,6 +21,13 @@ scorers:
   kind: none
 - name: tiny (demo), paper's controller
   kind: clip
+  model:
+    architecture: clipft-tiny-p16-112
+    pretrained: local-dir:outputs/demo/run/export
+# the ablation that says whether the model's sign steers: its signal with a random sign each step
+- name: tiny (demo), random sign
+  kind: clip
+  random_sign: true
   model:
     architecture: clipft-tiny-p16-112
     pretrained: local-dir:outputs/demo/run/export

@@ -1,7 +1,8 @@
 # Run: clipft train recipes/tiny-multitask-graded.yaml && clipft eval eval/tiny-graded.yaml
 # The signal-free controller and the tiny model of recipes/tiny-multitask-graded.yaml (graded move pairs) with the
-# paper's controller (no gate, no follow), fast path, trials retired at their first success (any-step figures),
-# 100 trials a task on MT1 seeds 0-1, with the move measure on held-out moves, on both cores.
+# paper's controller (no gate, no follow), then its signal with a random sign (the control), fast path,
+# trials retired at their first success (any-step figures), 100 trials a task on MT1 seeds 0-1, with the
+# move measure on held-out moves, on both cores.
 tasks: all
 trials: 100
 steps: 0
@@ -18,6 +19,13 @@ scorers:
   kind: none
 - name: tiny graded, paper's controller
   kind: clip
+  model:
+    architecture: clipft-tiny-p16-112
+    pretrained: local-dir:outputs/runs/tiny-multitask-graded/export
+# the ablation: the same signal with a random sign each step (its size kept)
+- name: tiny graded, paper's controller, random sign
+  kind: clip
+  random_sign: true
   model:
     architecture: clipft-tiny-p16-112
     pretrained: local-dir:outputs/runs/tiny-multitask-graded/export

@@ -221,7 +221,8 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match="i/N"):
         _parse_config(EvalConfig, [str(REPO / "eval" / "paper-sim.yaml"), "--shard=2/2"]).validate()
     demo = _parse_config(EvalConfig, [str(REPO / "eval" / "demo.yaml")])
-    assert [scorer.kind for scorer in demo.scorers] == ["goal", "none", "clip"]
+    assert [scorer.kind for scorer in demo.scorers] == ["goal", "none", "clip", "clip"]
+    assert [scorer.random_sign for scorer in demo.scorers[2:]] == [None, True]  # the model, then its ablation
 
 
 def test_demo_stages_are_valid_commands():
