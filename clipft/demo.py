@@ -3,9 +3,9 @@
 collect (drawer-open, 3,000 samples) -> collect a held-out set (other MT1 seed) -> record the
 controller's own moves and a held-out set of them -> train the tiny model for a few minutes, its
 R1 - R2 driven to 0 on moves of the arm alone (tie pairs) -> evaluate it with the paper's
-controller beside the Goal oracle and the signal-free controller, printing the success, text
-accuracy and move signal tables. Every stage runs with ``--resume``, so an interrupted demo
-continues where it stopped and a finished one only reprints.
+controller beside the Goal oracle, the signal-free controller and its own signal with a random
+sign, printing the success, text accuracy and move signal tables. Every stage runs with
+``--resume``, so an interrupted demo continues where it stopped and a finished one only reprints.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def spec_folders() -> dict[str, str]:
 
 @dataclass
 class DemoConfig:
-    """The whole pipeline on a small default: collect, record moves, train the tiny model, evaluate (~21 min).
+    """The whole pipeline on a small default: collect, record moves, train the tiny model, evaluate.
 
     It has no options: it runs datasets/demo.yaml, recipes/demo.yaml and eval/demo.yaml, and run
     again it continues where it stopped.
