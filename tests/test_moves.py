@@ -303,6 +303,12 @@ def test_training_on_moves_logs_the_move_measure_and_eval_reports_it(recorded_mo
                 kind="clip",
                 model=ModelConfig(architecture="clipft-tiny-p16-112", pretrained=f"local-dir:{result.export}"),
             ),
+            ScorerConfig(
+                name="tiny, random sign",
+                kind="clip",
+                random_sign=True,
+                model=ModelConfig(architecture="clipft-tiny-p16-112", pretrained=f"local-dir:{result.export}"),
+            ),
         ],
         move_datasets=[str(moves)],
     )
@@ -310,6 +316,9 @@ def test_training_on_moves_logs_the_move_measure_and_eval_reports_it(recorded_mo
     measured = results["move_signal"]["drawer-open"]
     assert measured["No signal"]["still_abs_median"] == 0.0 and measured["No signal"]["agreement"] is None
     assert measured["tiny"]["still_abs_median"] > 0.0 and measured["tiny"]["moves"] == 4 * 6
+    assert (
+        measured["tiny, random sign"] == measured["tiny"]
+    )  # its model's measure: the sign is drawn in closed loop only
     table = (tmp_path / "eval" / "table.md").read_text()
     assert "Signal on held-out controller moves" in table and "Median control step of the first success" in table
     for entry in results["success"]["drawer-open"].values():

@@ -20,6 +20,7 @@ def move_signal_table(cfg, tasks, loaded: dict) -> dict:
     table: dict = {}
     recorded = move_dataset_tasks(cfg.move_datasets)
     frames_cache: dict = {}  # (task, input size, crop) -> (frames, moves)
+    margins_cache: dict = {}  # (task, model) -> R1 - R2: the columns of one model (follow, random sign) share it
     for task in tasks:
         for scorer_config in cfg.scorers:
             if scorer_config.kind not in ("clip", "none"):
@@ -36,7 +37,10 @@ def move_signal_table(cfg, tasks, loaded: dict) -> dict:
             if scorer is None:
                 margin = np.zeros(len(moves))
             else:
-                margin = move_margins(scorer.encode_pixels, frames, moves, scorer.text_features)
+                model_key = (task.name, repr(scorer_config.model))
+                if model_key not in margins_cache:
+                    margins_cache[model_key] = move_margins(scorer.encode_pixels, frames, moves, scorer.text_features)
+                margin = margins_cache[model_key]
             table.setdefault(task.name, {})[scorer_config.name] = move_signal_metrics(margin, moves)
     return table
 
