@@ -140,11 +140,16 @@ class RandomizedController:
         """Per trial: whether the last command repeated a gradient move (``follow``)."""
         self.last_command = np.zeros((self.trials, 3))
 
-    def _random_signs(self) -> np.ndarray:
-        """(K,) +-1, one per trial, from its own generator when each trial has one."""
+    def _signs(self, rows: np.ndarray, width: int) -> np.ndarray:
+        """(K, width) random +-1 for the trials in ``rows`` (0 elsewhere). One Generator draws for every
+        trial; with one per trial, only the rows' generators draw, so a trial's draws do not depend on
+        which other trials share its batch."""
         if isinstance(self.rng, np.random.Generator):
-            return self.rng.choice([-1.0, 1.0], size=self.trials)
-        return np.array([generator.choice([-1.0, 1.0]) for generator in self.rng])
+            return self.rng.choice([-1.0, 1.0], size=(self.trials, width))
+        signs = np.zeros((self.trials, width))
+        for row in np.flatnonzero(rows):
+            signs[row] = self.rng[row].choice([-1.0, 1.0], size=width)
+        return signs
 
     def _approach_targets(self, robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
         """x_o, or x_o + [0, 0, lift] for stuck trials (eq. des-pos)."""
@@ -184,7 +189,7 @@ class RandomizedController:
             signal = signal[:, None]
         signal = config.signal_gain * signal
         if config.random_sign:
-            signal = signal * self._random_signs()[:, None]
+            signal = signal * self._signs(np.ones(self.trials, dtype=bool), 1)
         if config.signal_radius > 0:
             near = np.linalg.norm(robot - obj, axis=1) <= config.signal_radius
             signal = signal * near[:, None]
@@ -207,12 +212,7 @@ class RandomizedController:
                 step = config.alpha * dv
             command = np.where(gradient_rows[:, None], step, command)
         if random_rows.any():
-            if isinstance(self.rng, np.random.Generator):
-                moves = config.c * self.rng.choice([-1.0, 1.0], size=(self.trials, 3))
-            else:
-                moves = np.zeros((self.trials, 3))
-                for row in np.flatnonzero(random_rows):
-                    moves[row] = config.c * self.rng[row].choice([-1.0, 1.0], size=3)
+            moves = config.c * self._signs(random_rows, 3)
             command = np.where(random_rows[:, None], moves, command)
         command = np.where(follow_rows[:, None], self.last_command, command)
         self.last_move_random = random_rows
