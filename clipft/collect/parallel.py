@@ -98,8 +98,8 @@ def collect_parallel(
     Worker w fills OUTPUT/.shards/<task>/worker-w for each task in turn. Once every worker has
     finished a task, the parent merges its shards into OUTPUT/<task> with LeRobot's aggregation, in
     a thread, while the workers collect the next task; whatever is left (or failed) is merged when
-    the workers end (normally, on an interrupt, or on an error). Shards left by a killed run were merged before
-    (``collect``).
+    the workers end (normally, on an interrupt, or on an error). Shards left by a killed run were
+    merged before (``collect``).
     """
     jobs: list[list[ShardJob]] = [[] for _ in range(cfg.workers)]
     running: dict[str, set[int]] = {task.name: set() for task in tasks}  # workers still filling a shard of it
