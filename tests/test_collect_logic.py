@@ -9,7 +9,7 @@ from conftest import FakeScene, FixedPolicy
 
 from clipft.collect.config import CollectConfig
 from clipft.collect.episodes import rollout
-from clipft.collect.parallel import rollout_units, shard_target
+from clipft.collect.parallel import plan_jobs, rollout_units, shard_target
 from clipft.collect.resume import episode_schedule
 from clipft.interrupt import StopRequest
 from clipft.tasks import PAPER_TASKS
@@ -107,6 +107,37 @@ def test_shard_targets_add_up(total, count):
     parts = [shard_target(total, index, count) for index in range(count)]
     assert sum(parts) == total
     assert max(parts) - min(parts) <= 1
+
+
+def planned(tasks, workers, samples, tmp_path):
+    cfg = CollectConfig(task=tasks, workers=workers, output=str(tmp_path))
+    targets = {task.name: samples[index] for index, task in enumerate(cfg.tasks())}
+    jobs = plan_jobs(cfg.tasks(), cfg, targets)
+    return [[(job.task.name, job.target, job.whole) for job in worker_jobs] for worker_jobs in jobs]
+
+
+def test_whole_tasks_go_to_one_worker_each_and_only_the_rest_is_split(tmp_path):
+    six = planned("all", 2, [100] * 6, tmp_path)  # the paper's six tasks on two workers: nothing to merge
+    assert [len(jobs) for jobs in six] == [3, 3] and all(whole for jobs in six for _, _, whole in jobs)
+    assert sorted(name for jobs in six for name, _, _ in jobs) == sorted(PAPER_TASKS)
+    three = planned("drawer-close,door-open,window-open", 2, [100, 100, 100], tmp_path)
+    assert three == [
+        [("drawer-close", 100, True), ("window-open", 50, False)],
+        [("door-open", 100, True), ("window-open", 50, False)],
+    ]
+    assert planned("door-open", 2, [101], tmp_path) == [[("door-open", 51, False)], [("door-open", 50, False)]]
+    assert (
+        planned("drawer-close,door-open", 3, [90, 90], tmp_path)
+        == [[("drawer-close", 30, False), ("door-open", 30, False)]] * 3
+    )
+
+
+def test_the_largest_whole_tasks_go_first_to_the_least_loaded_worker(tmp_path):
+    jobs = planned("drawer-close,drawer-open,door-close,door-open", 2, [10, 40, 30, 20], tmp_path)
+    assert jobs == [
+        [("drawer-close", 10, True), ("drawer-open", 40, True)],
+        [("door-close", 30, True), ("door-open", 20, True)],
+    ]
 
 
 def test_image_statistics_use_evenly_spaced_frames_and_are_restored(monkeypatch):

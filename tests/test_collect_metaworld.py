@@ -257,10 +257,25 @@ def test_two_workers_merge_into_one_dataset(tmp_path):
     assert DatasetMeta.read(result.root).samples_target == 200
 
 
+def test_whole_tasks_on_two_workers_are_the_one_worker_data_and_merge_nothing(tmp_path):
+    columns = ["rollout_episode", "rollout_step", "y"]
+    data = {}
+    for workers in (1, 2):
+        output = tmp_path / f"workers{workers}"
+        cfg = CollectConfig(task="drawer-close,window-close", samples=60, output=str(output), workers=workers, **SMALL)
+        results = collect(cfg, progress_factory=Progress())
+        assert [result.samples for result in results] == [60, 60]
+        assert not (output / ".shards").exists()
+        data[workers] = [load_samples(result.root, columns) for result in results]
+    for one, two in zip(data[1], data[2], strict=True):
+        assert all(np.array_equal(one[column], two[column]) for column in columns)
+
+
 def test_each_tasks_shards_merge_while_the_workers_collect_the_next(tmp_path):
     first = tmp_path / "drawer-close"
     seen = []  # at each progress update: is the first task's merged dataset there yet?
-    cfg = CollectConfig(task="drawer-close,window-close", samples=120, output=str(tmp_path), workers=2, **SMALL)
+    # two tasks on three workers: both are split (whole tasks only in multiples of the workers)
+    cfg = CollectConfig(task="drawer-close,window-close", samples=120, output=str(tmp_path), workers=3, **SMALL)
     results = collect(cfg, progress_factory=Progress(on_update=lambda _: seen.append(first.exists())))
     assert [result.samples for result in results] == [120, 120]
     assert results[0].root == first

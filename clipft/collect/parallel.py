@@ -1,4 +1,4 @@
-"""Collection over ``cfg.workers`` processes: per-worker shards and their merge into one dataset."""
+"""Collection over ``cfg.workers`` processes: whole tasks per worker, or shards merged into one dataset."""
 
 from __future__ import annotations
 
@@ -44,12 +44,48 @@ class ShardDone:
 
 @dataclass(frozen=True)
 class ShardJob:
-    """One worker's share of one task: fill ``root`` to ``target`` samples after the ``used`` rollouts."""
+    """One worker's share of one task: fill ``root`` to ``target`` samples after the ``used`` rollouts.
+
+    ``whole``: the whole task, into its own dataset with the one-worker rollout schedule (the data
+    of ``--workers 1``, nothing to merge); otherwise a shard, every ``workers``-th rollout."""
 
     task: TaskSpec
     root: str
     target: int
     used: tuple[int, ...]
+    whole: bool = False
+
+
+def plan_jobs(tasks: list[TaskSpec], cfg: CollectConfig, targets: dict[str, int]) -> list[list[ShardJob]]:
+    """Each worker's jobs, in order: whole tasks first, then its shard of each task left over.
+
+    Of the tasks with samples to collect, the largest multiple of ``cfg.workers`` goes whole to
+    one worker each (the largest remaining first, to the least loaded worker), so a six-task run
+    on two workers merges nothing; the remaining tasks (fewer than the workers) are split over all
+    of them and merged, so that no worker sits idle while one collects a task alone.
+    """
+    pending = []
+    for task in tasks:
+        stored, used = stored_rollouts(cfg.task_root(task))
+        if targets[task.name] > stored:
+            pending.append((task, targets[task.name] - stored, tuple(sorted(used))))
+    whole = len(pending) // cfg.workers * cfg.workers
+    jobs: list[list[ShardJob]] = [[] for _ in range(cfg.workers)]
+    load = [0] * cfg.workers
+    for task, remaining, used in sorted(pending[:whole], key=lambda item: -item[1]):
+        worker = load.index(min(load))
+        load[worker] += remaining
+        jobs[worker].append(ShardJob(task, str(cfg.task_root(task)), targets[task.name], used, whole=True))
+    order = {task.name: index for index, task in enumerate(tasks)}
+    for worker_jobs in jobs:
+        worker_jobs.sort(key=lambda job: order[job.task.name])
+    for task, remaining, used in pending[whole:]:
+        for worker in range(cfg.workers):
+            share = shard_target(remaining, worker, cfg.workers)
+            if share:
+                root = _shard_folder(cfg, task) / f"worker-{worker}"
+                jobs[worker].append(ShardJob(task, str(root), share, used))
+    return jobs
 
 
 class BackgroundMerges:
@@ -81,7 +117,8 @@ def _worker(jobs: list[ShardJob], worker: int, stop: StopRequest, report, cfg: C
     for job in jobs:
         if stop:
             break
-        episodes = episode_schedule(set(job.used), cfg.shard_index_and_count(), worker, cfg.workers)
+        worker_index, workers = (0, 1) if job.whole else (worker, cfg.workers)
+        episodes = episode_schedule(set(job.used), cfg.shard_index_and_count(), worker_index, workers)
         fill_dataset(Path(job.root), job.task, cfg, job.target, episodes, stop, report)
         report(ShardDone(job.task.name, worker))
 
@@ -93,26 +130,19 @@ def _shard_folder(cfg: CollectConfig, task: TaskSpec) -> Path:
 def collect_parallel(
     tasks: list[TaskSpec], cfg: CollectConfig, targets: dict[str, int], stop: StopRequest, progress
 ) -> None:
-    """Collect every task with ``cfg.workers`` processes (started once), merging each task's shards.
+    """Collect every task with ``cfg.workers`` processes (started once), as ``plan_jobs`` splits them.
 
-    Worker w fills OUTPUT/.shards/<task>/worker-w for each task in turn. Once every worker has
-    finished a task, the parent merges its shards into OUTPUT/<task> with LeRobot's aggregation, in
-    a thread, while the workers collect the next task; whatever is left (or failed) is merged when
-    the workers end (normally, on an interrupt, or on an error). Shards left by a killed run were
-    merged before (``collect``).
+    A whole task is written straight into OUTPUT/<task>. A split task's worker w fills
+    OUTPUT/.shards/<task>/worker-w; once every worker has finished it, the parent merges the shards
+    into OUTPUT/<task> with LeRobot's aggregation, in a thread, while the workers go on; whatever is
+    left (or failed) is merged when the workers end (normally, on an interrupt, or on an error).
+    Shards left by a killed run were merged before (``collect``).
     """
-    jobs: list[list[ShardJob]] = [[] for _ in range(cfg.workers)]
-    running: dict[str, set[int]] = {task.name: set() for task in tasks}  # workers still filling a shard of it
-    for task in tasks:
-        root, shard_folder = cfg.task_root(task), _shard_folder(cfg, task)
-        stored, used = stored_rollouts(root)
-        remaining = targets[task.name] - stored
-        for worker in range(cfg.workers):
-            share = shard_target(max(remaining, 0), worker, cfg.workers)
-            if share:
-                shard_root = shard_folder / f"worker-{worker}"
-                jobs[worker].append(ShardJob(task, str(shard_root), share, tuple(sorted(used))))
-                running[task.name].add(worker)
+    jobs = plan_jobs(tasks, cfg, targets)
+    running: dict[str, set[int]] = {task.name: set() for task in tasks}  # workers still filling a part of it
+    for worker, worker_jobs in enumerate(jobs):
+        for job in worker_jobs:
+            running[job.task.name].add(worker)
     if not any(jobs):
         return
     by_name = {task.name: task for task in tasks}
