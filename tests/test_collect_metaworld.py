@@ -257,18 +257,24 @@ def test_two_workers_merge_into_one_dataset(tmp_path):
     assert DatasetMeta.read(result.root).samples_target == 200
 
 
-def test_whole_tasks_on_two_workers_are_the_one_worker_data_and_merge_nothing(tmp_path):
+def test_whole_tasks_on_two_workers_are_the_one_worker_data_even_interrupted(tmp_path):
     columns = ["rollout_episode", "rollout_step", "y"]
-    data = {}
-    for workers in (1, 2):
-        output = tmp_path / f"workers{workers}"
-        cfg = CollectConfig(task="drawer-close,window-close", samples=60, output=str(output), workers=workers, **SMALL)
-        results = collect(cfg, progress_factory=Progress())
-        assert [result.samples for result in results] == [60, 60]
-        assert not (output / ".shards").exists()
-        data[workers] = [load_samples(result.root, columns) for result in results]
-    for one, two in zip(data[1], data[2], strict=True):
-        assert all(np.array_equal(one[column], two[column]) for column in columns)
+
+    def run(output, workers, **options):
+        cfg = CollectConfig(task="drawer-close,window-close", samples=200, output=str(output), workers=workers, **SMALL)
+        return collect(CollectConfig(**{**cfg.__dict__, **options}), progress_factory=Progress())
+
+    one = [load_samples(result.root, columns) for result in run(tmp_path / "one", 1)]
+    interrupt = Progress(on_update=lambda updates: updates == 1 and os.kill(os.getpid(), signal.SIGINT))
+    cfg = CollectConfig(task="drawer-close,window-close", samples=200, output=str(tmp_path / "two"), workers=2, **SMALL)
+    first = collect(cfg, progress_factory=interrupt)
+    assert not all(result.complete for result in first)
+    results = run(tmp_path / "two", 2, resume=True)
+    assert [result.samples for result in results] == [200, 200]
+    assert not (tmp_path / "two" / ".shards").exists()  # whole tasks: no shard was made
+    for expected, result in zip(one, results, strict=True):
+        stored = load_samples(result.root, columns)
+        assert all(np.array_equal(expected[column], stored[column]) for column in columns)
 
 
 def test_each_tasks_shards_merge_while_the_workers_collect_the_next(tmp_path):
