@@ -121,9 +121,13 @@ def test_whole_tasks_go_to_one_worker_each_and_only_the_rest_is_split(tmp_path):
     assert [len(jobs) for jobs in six] == [3, 3] and all(whole for jobs in six for _, _, whole in jobs)
     assert sorted(name for jobs in six for name, _, _ in jobs) == sorted(PAPER_TASKS)
     three = planned("drawer-close,door-open,window-open", 2, [100, 100, 100], tmp_path)
-    assert three == [
-        [("drawer-close", 100, True), ("window-open", 50, False)],
-        [("door-open", 100, True), ("window-open", 50, False)],
+    assert three == [  # the split task first: its shards merge while the workers collect the others
+        [("drawer-close", 50, False), ("door-open", 100, True)],
+        [("drawer-close", 50, False), ("window-open", 100, True)],
+    ]
+    assert planned("drawer-close,door-open,window-open", 2, [10, 10, 5000], tmp_path)[0] == [
+        ("window-open", 2500, False),  # the largest is split, not left to one worker
+        ("drawer-close", 10, True),
     ]
     assert planned("door-open", 2, [101], tmp_path) == [[("door-open", 51, False)], [("door-open", 50, False)]]
     assert (

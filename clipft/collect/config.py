@@ -81,8 +81,8 @@ class CollectConfig:
     image_stats_frames: int = 10
     """Frames per episode from which LeRobot's per-channel image statistics are computed (LeRobot samples up to 100, about 40 percent of collection time on a CPU)."""
     workers: int = 0
-    """Processes collecting in parallel: whole tasks each (the rollouts of one worker), the tasks left
-    over (fewer than the workers) split into shards merged into one dataset per task. 0: one per
+    """Processes collecting in parallel: whole tasks each (the rollouts of one worker); when the tasks
+    do not divide evenly, the largest left over split into shards merged into one dataset. 0: one per
     available core, at most one per rollout's worth (episode_steps samples) the run still needs, so one
     for a run that fits in one rollout. Which rollouts a split task stores depends on the count: give
     the same number to repeat a dataset exactly."""

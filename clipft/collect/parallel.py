@@ -57,34 +57,39 @@ class ShardJob:
 
 
 def plan_jobs(tasks: list[TaskSpec], cfg: CollectConfig, targets: dict[str, int]) -> list[list[ShardJob]]:
-    """Each worker's jobs, in order: whole tasks first, then its shard of each task left over.
+    """Each worker's jobs, in order: its shard of each task that is split, then its whole tasks.
 
-    Of the tasks with samples to collect, the largest multiple of ``cfg.workers`` goes whole to
-    one worker each (the largest remaining first, to the least loaded worker), so a six-task run
-    on two workers merges nothing; the remaining tasks (fewer than the workers) are split over all
-    of them and merged, so that no worker sits idle while one collects a task alone.
+    Of the tasks with samples to collect, all but ``len % cfg.workers`` go whole to one worker each
+    (the largest first, to the least loaded worker), so a six-task run on two workers merges
+    nothing. The others, the largest (the first in task order among equals), are split evenly over
+    all workers, so that no worker sits idle while one collects a task alone; they come first, so
+    their shards are merged while the workers go on with their whole tasks.
     """
     pending = []
     for task in tasks:
         stored, used = stored_rollouts(cfg.task_root(task))
         if targets[task.name] > stored:
             pending.append((task, targets[task.name] - stored, tuple(sorted(used))))
-    whole = len(pending) // cfg.workers * cfg.workers
+    by_size = sorted(pending, key=lambda item: -item[1])  # stable: task order among equals
+    split = {item[0].name for item in by_size[: len(pending) % cfg.workers]}
     jobs: list[list[ShardJob]] = [[] for _ in range(cfg.workers)]
+    for task, remaining, used in pending:
+        if task.name in split:
+            for worker in range(cfg.workers):
+                share = shard_target(remaining, worker, cfg.workers)
+                if share:
+                    root = _shard_folder(cfg, task) / f"worker-{worker}"
+                    jobs[worker].append(ShardJob(task, str(root), share, used))
+    whole: list[list[ShardJob]] = [[] for _ in range(cfg.workers)]
     load = [0] * cfg.workers
-    for task, remaining, used in sorted(pending[:whole], key=lambda item: -item[1]):
-        worker = load.index(min(load))
-        load[worker] += remaining
-        jobs[worker].append(ShardJob(task, str(cfg.task_root(task)), targets[task.name], used, whole=True))
+    for task, remaining, used in by_size:
+        if task.name not in split:
+            worker = load.index(min(load))
+            load[worker] += remaining
+            whole[worker].append(ShardJob(task, str(cfg.task_root(task)), targets[task.name], used, whole=True))
     order = {task.name: index for index, task in enumerate(tasks)}
-    for worker_jobs in jobs:
-        worker_jobs.sort(key=lambda job: order[job.task.name])
-    for task, remaining, used in pending[whole:]:
-        for worker in range(cfg.workers):
-            share = shard_target(remaining, worker, cfg.workers)
-            if share:
-                root = _shard_folder(cfg, task) / f"worker-{worker}"
-                jobs[worker].append(ShardJob(task, str(root), share, used))
+    for worker_jobs, worker_whole in zip(jobs, whole, strict=True):
+        worker_jobs.extend(sorted(worker_whole, key=lambda job: order[job.task.name]))
     return jobs
 
 
