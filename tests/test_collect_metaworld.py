@@ -260,16 +260,19 @@ def test_two_workers_merge_into_one_dataset(tmp_path):
 def test_whole_tasks_on_two_workers_are_the_one_worker_data_even_interrupted(tmp_path):
     columns = ["rollout_episode", "rollout_step", "y"]
 
-    def run(output, workers, **options):
-        cfg = CollectConfig(task="drawer-close,window-close", samples=200, output=str(output), workers=workers, **SMALL)
-        return collect(CollectConfig(**{**cfg.__dict__, **options}), progress_factory=Progress())
+    def config(output, workers, **options):
+        return CollectConfig(
+            task="drawer-close,window-close", samples=200, output=str(output), workers=workers, **SMALL, **options
+        )
 
-    one = [load_samples(result.root, columns) for result in run(tmp_path / "one", 1)]
+    one = [
+        load_samples(result.root, columns)
+        for result in collect(config(tmp_path / "one", 1), progress_factory=Progress())
+    ]
     interrupt = Progress(on_update=lambda updates: updates == 1 and os.kill(os.getpid(), signal.SIGINT))
-    cfg = CollectConfig(task="drawer-close,window-close", samples=200, output=str(tmp_path / "two"), workers=2, **SMALL)
-    first = collect(cfg, progress_factory=interrupt)
+    first = collect(config(tmp_path / "two", 2), progress_factory=interrupt)
     assert not all(result.complete for result in first)
-    results = run(tmp_path / "two", 2, resume=True)
+    results = collect(config(tmp_path / "two", 2, resume=True), progress_factory=Progress())
     assert [result.samples for result in results] == [200, 200]
     assert not (tmp_path / "two" / ".shards").exists()  # whole tasks: no shard was made
     for expected, result in zip(one, results, strict=True):

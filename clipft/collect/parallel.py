@@ -145,9 +145,12 @@ def collect_parallel(
     """
     jobs = plan_jobs(tasks, cfg, targets)
     running: dict[str, set[int]] = {task.name: set() for task in tasks}  # workers still filling a part of it
+    split = set()  # tasks collected as shards: the only ones to merge as the workers go
     for worker, worker_jobs in enumerate(jobs):
         for job in worker_jobs:
             running[job.task.name].add(worker)
+            if not job.whole:
+                split.add(job.task.name)
     if not any(jobs):
         return
     by_name = {task.name: task for task in tasks}
@@ -164,7 +167,7 @@ def collect_parallel(
 
     def shard_done(message: ShardDone) -> None:
         running[message.task].discard(message.worker)
-        if not running[message.task] and not stop:
+        if not running[message.task] and message.task in split and not stop:
             merges.submit(lambda task=by_name[message.task]: merge_task(task))
 
     def merge_shards() -> None:
