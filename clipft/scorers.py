@@ -41,9 +41,20 @@ class ScorerConfig:
     random_sign: bool | None = None
     """This column's controller.random_sign (an ablation: the signal's size with a random sign),
     overriding the suite's (None: the suite's)."""
+    tasks: str = ""
+    """The suite's tasks this column runs on, a comma list (empty: all of them), e.g. a model trained for
+    one twin beside the shared model; its other cells are '-'."""
     deterministic: bool = True
     """For kind ppo: act with the policy's mean (sb3's evaluation default); false samples its Gaussian,
     as in training, from each trial's own generator."""
+
+    def task_names(self) -> list[str]:
+        """The task names of ``tasks`` (empty: every task of the suite)."""
+        return [name.strip() for name in self.tasks.split(",") if name.strip()]
+
+    def runs_on(self, task: str) -> bool:
+        """Whether this column has trials on ``task``."""
+        return not self.tasks or task in self.task_names()
 
     def models(self) -> list[ModelConfig]:
         """The column's CLIP model, as a list (empty unless kind is clip)."""
@@ -100,7 +111,7 @@ def check_column_policies(scorers: list[ScorerConfig], task_names: list[str], su
 
         for scorer in scorers:
             if scorer.kind == "ppo":
-                check_policy(scorer.policy, task_names, substeps)
+                check_policy(scorer.policy, [name for name in task_names if scorer.runs_on(name)], substeps)
 
 
 def column_controller(controller: ControllerConfig, scorer: ScorerConfig, task: TaskSpec | None = None):

@@ -315,3 +315,34 @@ def test_follow_repeats_gradient_moves_in_the_closed_loop_and_the_results_score_
     assert follow["probe_moves"] < paper["probe_moves"]  # repeats replace random moves
     table = (tmp_path / "True" / "table.md").read_text()
     assert "The same for the gradient moves" in table
+
+
+def test_a_column_can_run_on_some_of_the_suites_tasks_and_its_other_cells_are_blank(tmp_path):
+    from clipft.errors import ConfigError
+    from clipft.eval.config import EvalConfig, ScorerConfig
+    from clipft.eval.evaluate import evaluate
+    from clipft.eval.moves import MovesConfig
+
+    suite = EvalConfig(
+        tasks="chair-rearrangement,box-rearrangement",
+        scorers=[
+            ScorerConfig(name="No signal", kind="none"),
+            ScorerConfig(name="Goal", kind="goal", tasks="box-rearrangement"),
+        ],
+        output=str(tmp_path / "run"),
+        trials=3,
+        steps=10,
+    )
+    results = evaluate(suite, progress_factory=Progress())
+    assert results["complete"]
+    assert {task: sorted(row) for task, row in results["success"].items()} == {
+        "chair-rearrangement": ["No signal"],
+        "box-rearrangement": ["Goal", "No signal"],
+    }
+    assert len((tmp_path / "run" / "episodes.jsonl").read_text().splitlines()) == 9
+    assert "| chair-rearrangement | 0.00 (0.00-0.56) | - |" in (tmp_path / "run" / "table.md").read_text()
+    bad = EvalConfig(tasks="box-rearrangement", scorers=[ScorerConfig(name="Goal", kind="goal", tasks="chair")])
+    with pytest.raises(ConfigError, match="names tasks the suite does not run \\(chair\\); give some of: box"):
+        bad.validate()
+    with pytest.raises(ConfigError, match="tasks 'box-rearrangement' is for clipft eval's columns"):
+        MovesConfig(task="box-rearrangement", scorers=suite.scorers[1:], output=str(tmp_path / "moves")).validate()

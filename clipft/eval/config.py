@@ -95,6 +95,12 @@ class EvalConfig:
             raise ConfigError(f"scorer names must be unique, got {names}")
         for scorer in self.scorers:
             scorer.validate_models()
+            unknown = [name for name in scorer.task_names() if name not in {task.name for task in tasks}]
+            if unknown or (scorer.tasks and not scorer.task_names()):
+                raise ConfigError(
+                    f"scorer {scorer.name!r}: tasks {scorer.tasks!r} names tasks the suite does not run "
+                    f"({', '.join(unknown) or 'none'}); give some of: {', '.join(task.name for task in tasks)}"
+                )
             others = [task.name for task in tasks if task.simulator != "metaworld"]
             if scorer.kind == "ppo" and others:
                 raise ConfigError(
@@ -116,6 +122,10 @@ class EvalConfig:
 
     def shard_index_and_count(self) -> tuple[int, int]:
         return parse_shard(self.shard)
+
+    def cells(self, tasks) -> int:
+        """The (task, column) cells with trials: each column on the tasks it runs on."""
+        return sum(scorer.runs_on(task.name) for task in tasks for scorer in self.scorers)
 
     def shard_trials(self) -> list[int]:
         """The trial numbers this shard runs."""

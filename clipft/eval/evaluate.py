@@ -97,7 +97,7 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
 
     from tqdm import tqdm
 
-    total = len(tasks) * len(cfg.scorers) * len(cfg.shard_trials())
+    total = cfg.cells(tasks) * len(cfg.shard_trials())
     progress = (progress_factory or tqdm)(
         total=total, initial=total - sum(len(b.trials) for b in batches), unit="trial", desc="eval"
     )
@@ -183,7 +183,7 @@ def merge_evaluations(shards: list[Path], output: Path) -> dict:
     if move_signal:
         results["move_signal"] = move_signal
     write_outputs(output, cfg, tasks, results, episodes_path)
-    expected = len(tasks) * len(cfg.scorers) * cfg.trials
+    expected = cfg.cells(tasks) * cfg.trials
     results["complete"] = len(seen) == expected
     if results["complete"] and cfg.record_in_model_card:
         results["model_cards"] = [str(path) for path in record_in_model_cards(cfg, output)]

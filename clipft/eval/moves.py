@@ -85,6 +85,11 @@ class MovesConfig:
         for scorer in self.scorers:
             if scorer.kind == "ppo":
                 raise ConfigError(f"scorer {scorer.name!r}: moves are the controller's; kind ppo has none")
+            if scorer.tasks:
+                raise ConfigError(
+                    f"scorer {scorer.name!r}: tasks {scorer.tasks!r} is for clipft eval's columns; collect-moves "
+                    "records every column on every task of --task (give one spec per task instead)"
+                )
             scorer.validate_models()
         self.controller.validate()
         check_writable(Path(self.output))

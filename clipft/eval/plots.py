@@ -53,7 +53,7 @@ def plot_results(output: Path, tasks: list[TaskSpec], results: dict, episodes_pa
         figure, axis = plt.subplots(figsize=(max(6, 1.4 * len(names)), 3.5), dpi=100)
         width = 0.8 / max(1, len(scorers))
         for number, scorer in enumerate(scorers):
-            values = [success[name].get(scorer, {}).get("success_any", 0.0) for name in names]
+            values = [success[name].get(scorer, {}).get("success_any", np.nan) for name in names]  # no bar: no trials
             axis.bar(np.arange(len(names)) + number * width, values, width, label=scorer)
         axis.set_xticks(np.arange(len(names)) + width * (len(scorers) - 1) / 2, names, rotation=20)
         axis.set_ylim(0, 1.05)

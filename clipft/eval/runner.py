@@ -38,6 +38,8 @@ def plan_batches(cfg: EvalConfig, tasks: list[TaskSpec], done: dict) -> list[Tri
     batches = []
     for task in tasks:
         for scorer in cfg.scorers:
+            if not scorer.runs_on(task.name):
+                continue
             finished = done.get((task.name, scorer.name), set())
             pending = [trial for trial in wanted if trial not in finished]
             for start in range(0, len(pending), cfg.lockstep):

@@ -49,6 +49,8 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
         if scorer_config.kind != "clip":
             continue
         for task in tasks:
+            if not scorer_config.runs_on(task.name):
+                continue
             margins = []  # R1 - R2 of each pair of the column's model
             members = [build_scorer(scorer_config, task, loaded)]
             for model, member in zip(scorer_config.models(), members, strict=True):
