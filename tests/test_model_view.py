@@ -202,3 +202,31 @@ def test_fast_render_options_follow_the_switch_and_the_model():
     assert fast_render_options(True, Scorer(), 224) == {"view": ImageView(224, (), 112), "mesh_cell": FAST_MESH_CELL}
     assert fast_render_options(True, Scorer(), 112) == {}
     assert fast_render_options(True, GoalScorer(), 224) == {}
+
+
+@pytest.mark.metaworld
+@pytest.mark.parametrize("max_width", [8192, 250])  # all scenes in one row, and two to a row
+def test_one_context_draws_the_lockstep_scenes_as_each_scene_renders_itself(monkeypatch, max_width):
+    import clipft.sim.lockstep_render as lockstep
+
+    monkeypatch.setattr(lockstep, "MAX_WIDTH", max_width)
+    view = ImageView(224, (56, 28, 224, 196), 112)
+    own = [_scene(view, camera=camera, mesh_cell=0.004) for camera in ("corner4", "topview", "corner4")]
+    drawn = [_scene(view, camera=camera, mesh_cell=0.004) for camera in ("corner4", "topview", "corner4")]
+    drawn[2].step(drawn[2].controller_action(np.array([1.0, 0.0, 0.0])), substeps=4)
+    own[2].step(own[2].controller_action(np.array([1.0, 0.0, 0.0])), substeps=4)
+    renderer = lockstep.LockstepRenderer(drawn, 112)
+    try:
+        assert (renderer.per_row, renderer.rows) == ((3, 1) if max_width == 8192 else (2, 2))
+        images = np.zeros((3, 112, 112, 3), dtype=np.uint8)
+        renderer.render([0, 2], images)  # a retired row (1) is left as it was
+        assert not images[1].any()
+        renderer.render([1], images)
+        for scene, image in zip(own, images, strict=True):
+            differing = (image != scene.render()).any(axis=2).sum()
+            assert differing <= 20  # of 12,544: llvmpipe rounds a few edge pixels differently off the origin
+        assert drawn[0]._renderer is None  # the scenes opened no GL context of their own
+    finally:
+        renderer.close()
+        for scene in own + drawn:
+            scene.close()

@@ -115,6 +115,7 @@ class SimWorld:
         self._images: np.ndarray | None = None
         self._last_images: np.ndarray | None = None
         self._retired = np.zeros(trials, dtype=bool)
+        self._lockstep = None  # the fast path's renderer of all K scenes (LockstepRenderer), on the first frame
 
     @property
     def trials(self) -> int:
@@ -166,11 +167,15 @@ class SimWorld:
                 images = self._last_images.copy()
             else:
                 images = np.empty((len(self.scenes), self._image_side, self._image_side, 3), dtype=np.uint8)
-            for row in np.flatnonzero(~keep):
-                if self.view is None:
+            if self.view is None:
+                for row in np.flatnonzero(~keep):
                     images[row] = self.scenes[row].render()
-                else:
-                    self.scenes[row].render(out=images[row])
+            else:  # a model's view: the K scenes in one GL context, read back at once
+                if self._lockstep is None:
+                    from clipft.sim.lockstep_render import LockstepRenderer
+
+                    self._lockstep = LockstepRenderer(self.scenes, self.view.size)
+                self._lockstep.render(np.flatnonzero(~keep), images)
         self._images = self._last_images = images
         return images
 
@@ -189,5 +194,8 @@ class SimWorld:
             self._success[number] = bool(info.get("success", False))
 
     def close(self) -> None:
+        if self._lockstep is not None:
+            self._lockstep.close()
+            self._lockstep = None
         for scene in self.scenes:
             scene.close()

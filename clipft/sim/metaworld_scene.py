@@ -243,6 +243,33 @@ def fast_renderer(model, image_size: int):
     return renderer
 
 
+class SceneOnly:
+    """A ``mujoco.Renderer``'s scene half without its GL half: the model drawn, an ``mjvScene`` with
+    the fast settings (``fast_renderer``'s) and ``update_scene``, for scenes that another context draws."""
+
+    def __init__(self, model, max_geom: int = 10000):
+        mujoco = load_simulator()
+        self._mujoco = mujoco
+        self.model = model
+        self.scene = mujoco.MjvScene(model, maxgeom=max_geom)  # mujoco.Renderer's default size
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self._option = mujoco.MjvOption()
+        self._cameras: dict[str, object] = {}
+
+    def update_scene(self, data, camera: str) -> None:
+        """``mujoco.Renderer.update_scene`` for a named fixed camera."""
+        mujoco = self._mujoco
+        if camera not in self._cameras:
+            view = mujoco.MjvCamera()
+            view.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            view.fixedcamid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+            self._cameras[camera] = view
+        mujoco.mjv_updateScene(
+            self.model, data, self._option, None, self._cameras[camera], mujoco.mjtCatBit.mjCAT_ALL, self.scene
+        )
+
+
 def simplified_meshes(model, cell: float):
     """A copy of ``model`` for rendering only, its meshes simplified by vertex clustering: the
     vertices in each ``cell``-metre grid cell merge into one, faces that collapse are dropped.
@@ -337,6 +364,7 @@ class MetaWorldScene:
             except KeyError:  # not every MetaWorld scene has every marker
                 pass
         self._renderer = None  # made on first render: trials that only need positions never open GL
+        self._scene_only: SceneOnly | None = None  # for a renderer of several scenes (updated_scene)
         self._cull: FrustumCull | None = None  # a view's frustum, set up on the first frame
         self._flip = camera in FLIPPED_CAMERAS
         self._box = view.box(self._flip) if view is not None else None
@@ -400,15 +428,18 @@ class MetaWorldScene:
         gripper held closed (+1: needed for drawer-open; the paper leaves the gripper unspecified)."""
         return np.append(np.clip(command, -1.0, 1.0), 1.0)
 
+    def _render_model(self):
+        """The model the renderer draws: MetaWorld's, or with a view or ``mesh_cell`` a copy of it
+        (FrustumCull rewrites its geom groups; ``simplified_meshes`` its faces)."""
+        model = self.env.model
+        if self.mesh_cell > 0:
+            return simplified_meshes(model, self.mesh_cell)
+        return copy.copy(model) if self.view is not None else model
+
     def open_renderer(self) -> None:
         """Create the offscreen renderer (raises RenderBackendError, with the fix, when GL is missing)."""
         if self._renderer is None:
-            model = self.env.model
-            if self.mesh_cell > 0:
-                model = simplified_meshes(model, self.mesh_cell)
-            elif self.view is not None:  # its own copy: FrustumCull rewrites the geom groups
-                model = copy.copy(model)
-            self._renderer = fast_renderer(model, self.view.size if self.view else self.image_size)
+            self._renderer = fast_renderer(self._render_model(), self.view.size if self.view else self.image_size)
 
     def render(self, out: np.ndarray | None = None) -> np.ndarray:
         """The camera image as uint8 (H, W, 3): what the collector stores and the controller sees;
@@ -418,12 +449,7 @@ class MetaWorldScene:
         lockstep batch), saving a copy.
         """
         self.open_renderer()
-        if self._cull is None and self._box is not None and self._fixed_camera:
-            self._update_scene()  # the view's frustum, read once: the camera does not move
-            self._cull = FrustumCull(self._renderer.model, self._renderer.scene.camera[0])
-        if self._cull is not None:
-            self._cull.apply(self.env.data)
-        self._update_scene()
+        self._prepare_scene(self._renderer)
         image = self._renderer.render()
         if self._flip:
             image = image[::-1, ::-1]
@@ -432,11 +458,30 @@ class MetaWorldScene:
         out[...] = image
         return out
 
-    def _update_scene(self) -> None:
+    def updated_scene(self):
+        """MuJoCo's scene (``mjvScene``) of the current state, prepared as ``render`` draws it, for a
+        renderer that draws the scenes of several trials at once (``clipft.sim.lockstep_render``):
+        this scene then opens no GL context of its own."""
+        if self._scene_only is None:
+            self._scene_only = SceneOnly(self._render_model())
+        self._prepare_scene(self._scene_only)
+        return self._scene_only.scene
+
+    def _prepare_scene(self, renderer) -> None:
+        """Update ``renderer``'s scene (a ``mujoco.Renderer`` or ``SceneOnly``) to the current state:
+        geoms outside a view culled, the frustum narrowed to it."""
+        if self._cull is None and self._box is not None and self._fixed_camera:
+            self._update_scene(renderer)  # the view's frustum, read once: the camera does not move
+            self._cull = FrustumCull(renderer.model, renderer.scene.camera[0])
+        if self._cull is not None:
+            self._cull.apply(self.env.data)
+        self._update_scene(renderer)
+
+    def _update_scene(self, renderer) -> None:
         """MuJoCo's scene of the current state from this camera, narrowed to the view if there is one."""
-        self._renderer.update_scene(self.env.data, camera=self.camera)
+        renderer.update_scene(self.env.data, camera=self.camera)
         if self._box is not None:
-            narrow_frustum(self._renderer.scene, self._box)
+            narrow_frustum(renderer.scene, self._box)
 
     def success_distance(self, observation: Observation) -> float:
         """Handle-to-target distance along the handle's motion (the paper's success rule)."""
