@@ -89,7 +89,41 @@ def main() -> int:
         times["flips and copies"] += time.perf_counter() - start
         return out
 
+    lockstep = None
+
+    def observe_lockstep() -> np.ndarray:
+        """The fast path: the K scenes drawn in one GL context and read back once (LockstepRenderer)."""
+        nonlocal lockstep
+        from clipft.sim.lockstep_render import LockstepRenderer
+
+        if lockstep is None:
+            lockstep = LockstepRenderer(world.scenes, view.size)
+        mujoco = lockstep._mujoco
+        timed("GL context switch", lockstep._gl.make_current)
+        for number, scene in enumerate(world.scenes):
+            mjv = timed("frustum cull + scene update (updated_scene)", scene.updated_scene)
+            timed("mjr_render", mujoco.mjr_render, lockstep._rects[number], mjv, lockstep._context)
+        timed(
+            "read-back (mjr_readPixels)",
+            mujoco.mjr_readPixels,
+            lockstep._buffer,
+            None,
+            lockstep._whole,
+            lockstep._context,
+        )
+        start = time.perf_counter()
+        size, images = view.size, np.empty((len(world.scenes), view.size, view.size, 3), np.uint8)
+        for number, scene in enumerate(world.scenes):
+            left = (number % lockstep.per_row) * size
+            top = (number // lockstep.per_row) * size
+            tile = lockstep._buffer[top : top + size, left : left + size]
+            images[number] = tile[:, ::-1] if scene._flip else tile[::-1]
+        times["flips and copies"] += time.perf_counter() - start
+        return images
+
     def observe_images() -> np.ndarray:
+        if view is not None:
+            return observe_lockstep()
         images = [render(scene) for scene in world.scenes]
         return timed("flips and copies", np.stack, images)
 
