@@ -117,7 +117,7 @@ def main() -> int:
             left = (number % lockstep.per_row) * size
             top = (number // lockstep.per_row) * size
             tile = lockstep._buffer[top : top + size, left : left + size]
-            images[number] = tile[:, ::-1] if scene._flip else tile[::-1]
+            images[number] = tile[:, ::-1] if scene.flipped else tile[::-1]
         times["flips and copies"] += time.perf_counter() - start
         return images
 

@@ -32,9 +32,7 @@ class LockstepRenderer:
         self.per_row = max(1, min(len(scenes), MAX_WIDTH // size))
         self.rows = -(-len(scenes) // self.per_row)
         width, height = self.per_row * size, self.rows * size
-        first = scenes[0]
-        first.updated_scene()  # makes the render model (simplified meshes) that the context uploads
-        model = first._scene_only.model
+        model = scenes[0].scene_model  # the render model (simplified meshes) that the context uploads
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, height)
         try:
@@ -67,7 +65,7 @@ class LockstepRenderer:
             top, left = (row // self.per_row) * size, (row % self.per_row) * size
             tile = self._buffer[top : top + size, left : left + size]  # GL's rows: bottom first
             # mujoco.Renderer flips the rows; a flipped (corner) camera turns the image 180 degrees
-            out[row] = tile[:, ::-1] if self.scenes[row]._flip else tile[::-1]
+            out[row] = tile[:, ::-1] if self.scenes[row].flipped else tile[::-1]
         return out
 
     def close(self) -> None:

@@ -462,10 +462,25 @@ class MetaWorldScene:
         """MuJoCo's scene (``mjvScene``) of the current state, prepared as ``render`` draws it, for a
         renderer that draws the scenes of several trials at once (``clipft.sim.lockstep_render``):
         this scene then opens no GL context of its own."""
+        scene_only = self._scene_half()
+        self._prepare_scene(scene_only)
+        return scene_only.scene
+
+    @property
+    def flipped(self) -> bool:
+        """Whether this camera's stored image is MuJoCo's rotated 180 degrees (the corner cameras)."""
+        return self._flip
+
+    @property
+    def scene_model(self):
+        """The model that ``updated_scene`` draws (a renderer of several scenes builds its context from it)."""
+        return self._scene_half().model
+
+    def _scene_half(self) -> SceneOnly:
+        """The scene half of a renderer, made on first use (``updated_scene``)."""
         if self._scene_only is None:
             self._scene_only = SceneOnly(self._render_model())
-        self._prepare_scene(self._scene_only)
-        return self._scene_only.scene
+        return self._scene_only
 
     def _prepare_scene(self, renderer) -> None:
         """Update ``renderer``'s scene (a ``mujoco.Renderer`` or ``SceneOnly``) to the current state:
