@@ -98,28 +98,13 @@ def main() -> int:
 
         if lockstep is None:
             lockstep = LockstepRenderer(world.scenes, view.size)
-        mujoco = lockstep._mujoco
-        timed("GL context switch", lockstep._gl.make_current)
+        timed("GL context switch", lockstep.make_current)
         for number, scene in enumerate(world.scenes):
             mjv = timed("frustum cull + scene update (updated_scene)", scene.updated_scene)
-            timed("mjr_render", mujoco.mjr_render, lockstep._rects[number], mjv, lockstep._context)
-        timed(
-            "read-back (mjr_readPixels)",
-            mujoco.mjr_readPixels,
-            lockstep._buffer,
-            None,
-            lockstep._whole,
-            lockstep._context,
-        )
-        start = time.perf_counter()
-        size, images = view.size, np.empty((len(world.scenes), view.size, view.size, 3), np.uint8)
-        for number, scene in enumerate(world.scenes):
-            left = (number % lockstep.per_row) * size
-            top = (number // lockstep.per_row) * size
-            tile = lockstep._buffer[top : top + size, left : left + size]
-            images[number] = tile[:, ::-1] if scene.flipped else tile[::-1]
-        times["flips and copies"] += time.perf_counter() - start
-        return images
+            timed("mjr_render", lockstep.draw, number, mjv)
+        timed("read-back (mjr_readPixels)", lockstep.read_back)
+        images = np.empty((len(world.scenes), view.size, view.size, 3), np.uint8)
+        return timed("flips and copies", lockstep.copy_out, range(len(world.scenes)), images)
 
     def observe_images() -> np.ndarray:
         if view is not None:

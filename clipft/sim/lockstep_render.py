@@ -10,11 +10,9 @@ edge pixels by one level differently away from the framebuffer's origin.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-from clipft.sim.metaworld_scene import GL_HELP, RenderBackendError, load_simulator
+from clipft.sim.metaworld_scene import load_simulator, render_backend_error
 
 MAX_WIDTH = 8192
 """Widest framebuffer used (pixels); more scenes than fit are drawn and read back in several rows."""
@@ -40,7 +38,7 @@ class LockstepRenderer:
             self._gl.make_current()
             self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150.value)
         except Exception as error:  # mujoco raises FatalError or RuntimeError depending on the backend
-            raise RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})") from error
+            raise render_backend_error(error) from error
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._context)
         self._buffer = np.empty((height, width, 3), dtype=np.uint8)
         self._whole = mujoco.MjrRect(0, 0, width, height)
@@ -52,14 +50,25 @@ class LockstepRenderer:
     def render(self, rows, out: np.ndarray) -> np.ndarray:
         """Draw the scenes of ``rows`` (indices) and write their images into ``out[row]`` ((K, S, S, 3)
         uint8), as each scene's ``render`` would; the other rows of ``out`` are left as they are."""
-        mujoco = self._mujoco
         rows = list(rows)
         if not rows:
             return out
-        self._gl.make_current()
+        self.make_current()
         for row in rows:
-            mujoco.mjr_render(self._rects[row], self.scenes[row].updated_scene(), self._context)
-        mujoco.mjr_readPixels(self._buffer, None, self._whole, self._context)
+            self.draw(row, self.scenes[row].updated_scene())
+        self.read_back()
+        return self.copy_out(rows, out)
+
+    def draw(self, row: int, scene) -> None:
+        """Draw one updated ``mjvScene`` into the viewport of ``row`` (the context made current)."""
+        self._mujoco.mjr_render(self._rects[row], scene, self._context)
+
+    def read_back(self) -> None:
+        """Read the whole framebuffer (waits for llvmpipe to rasterise every viewport drawn)."""
+        self._mujoco.mjr_readPixels(self._buffer, None, self._whole, self._context)
+
+    def copy_out(self, rows, out: np.ndarray) -> np.ndarray:
+        """Write the read-back images of ``rows`` into ``out[row]``, upright as each scene's ``render``."""
         size = self.size
         for row in rows:
             top, left = (row // self.per_row) * size, (row % self.per_row) * size
@@ -67,6 +76,10 @@ class LockstepRenderer:
             # mujoco.Renderer flips the rows; a flipped (corner) camera turns the image 180 degrees
             out[row] = tile[:, ::-1] if self.scenes[row].flipped else tile[::-1]
         return out
+
+    def make_current(self) -> None:
+        """Make this renderer's GL context the current one (before ``draw``)."""
+        self._gl.make_current()
 
     def close(self) -> None:
         if self._context is not None:

@@ -226,20 +226,31 @@ def load_simulator():
     try:
         import mujoco
     except RuntimeError as error:  # e.g. "invalid value for environment variable MUJOCO_GL"
-        raise RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})") from error
+        raise render_backend_error(error) from error
     return mujoco
 
 
+def render_backend_error(error: Exception) -> RenderBackendError:
+    """The error, with the fix, for a GL context or renderer that could not be made."""
+    return RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})")
+
+
+def fast_scene_flags(scene) -> None:
+    """clipft's fast settings on an ``mjvScene``: no shadows or reflections (same geometry)."""
+    mujoco = load_simulator()
+    scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+    scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+
+
 def fast_renderer(model, image_size: int):
-    """MuJoCo's offscreen renderer with clipft's fast settings (no shadows or reflections);
+    """MuJoCo's offscreen renderer with clipft's fast settings (``fast_scene_flags``);
     raises RenderBackendError, with the fix, when no GL backend works."""
     mujoco = load_simulator()
     try:
         renderer = mujoco.Renderer(model, image_size, image_size)
     except Exception as error:  # mujoco raises FatalError or RuntimeError depending on the backend
-        raise RenderBackendError(f"{GL_HELP} (MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {error})") from error
-    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        raise render_backend_error(error) from error
+    fast_scene_flags(renderer.scene)
     return renderer
 
 
@@ -252,8 +263,7 @@ class SceneOnly:
         self._mujoco = mujoco
         self.model = model
         self.scene = mujoco.MjvScene(model, maxgeom=max_geom)  # mujoco.Renderer's default size
-        self.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        fast_scene_flags(self.scene)
         self._option = mujoco.MjvOption()
         self._cameras: dict[str, object] = {}
 
