@@ -44,7 +44,8 @@ def main() -> int:
     from clipft.models import ModelConfig
     from clipft.preprocess import normalise_images, preprocess_images
     from clipft.scoring import similarity_difference
-    from clipft.sim.metaworld_scene import Variation, narrow_frustum
+    from clipft.sim.frustum import narrow_frustum
+    from clipft.sim.metaworld_scene import Variation
     from clipft.tasks import resolve_tasks
 
     task = resolve_tasks(args.task)[0]

@@ -101,6 +101,38 @@ def test_substeps_reach_the_state_of_as_many_full_metaworld_steps():
     assert ends[0][2] == ends[1][2] == 24
 
 
+def test_held_substeps_do_to_the_state_exactly_what_metaworlds_own_calls_do():
+    """``_advance_physics`` (the action's clip and scale once, the loop inline) against MetaWorld's
+    ``set_xyz_action`` + ``do_simulation`` + sites per step: the same state, bit for bit."""
+    from clipft.sim.metaworld_scene import MetaWorldScene
+
+    rng = np.random.default_rng(0)
+    fields = ("qpos", "qvel", "qacc_warmstart", "mocap_pos", "mocap_quat", "site_xpos", "ctrl", "cacc")
+    for name in ("door-open", "drawer-open"):
+        scenes = [MetaWorldScene(PAPER_TASKS[name], max_steps=200) for _ in range(2)]
+        try:
+            for scene in scenes:
+                scene.reset(Variation(0, 3))
+            for _ in range(6):
+                action = np.append(rng.uniform(-1.5, 1.5, 3), rng.uniform(-1, 1)).astype(np.float32)  # some clipped
+                scenes[0]._advance_physics(action, 7)
+                env = scenes[1].env
+                for _ in range(7):
+                    env.set_xyz_action(action[:3])
+                    env.do_simulation([action[-1], -action[-1]], n_frames=env.frame_skip)
+                    env.curr_path_length += 1
+                    for site in env._target_site_config:
+                        env._set_pos_site(*site)
+            for field in fields:
+                np.testing.assert_array_equal(
+                    getattr(scenes[0].env.data, field), getattr(scenes[1].env.data, field), err_msg=f"{name} {field}"
+                )
+            assert scenes[0].env.curr_path_length == scenes[1].env.curr_path_length == 42
+        finally:
+            for scene in scenes:
+                scene.close()
+
+
 def test_stop_at_success_retires_succeeded_trials_without_changing_the_others():
     task = PAPER_TASKS["drawer-close"]
     variations = [Variation(0, 0), Variation(0, 1), Variation(0, 2)]

@@ -69,10 +69,12 @@ def test_a_crop_rendered_at_its_own_size_is_the_crop_of_the_camera_image(camera)
 
 
 @pytest.mark.metaworld
-def test_geoms_outside_the_view_are_left_out_and_the_image_stays_the_same():
-    from clipft.sim.metaworld_scene import HIDDEN_GEOM_GROUP, narrow_frustum
+@pytest.mark.parametrize("crop", [(56, 28, 224, 196), (60, 60, 170, 170)])
+def test_geoms_outside_the_view_are_left_out_and_the_image_stays_the_same(crop):
+    """The six-task recipe's crop leaves the Sawyer's base and shoulder outside; (60, 60, 170, 170)
+    crops all four sides (the frustum is the average of MuJoCo's two eye cameras)."""
+    from clipft.sim.frustum import HIDDEN_GEOM_GROUP, narrow_frustum
 
-    crop = (56, 28, 224, 196)  # the six-task recipe's crop: the Sawyer's base and shoulder lie outside
     culled, plain = _scene(ImageView(224, crop, 112)), _scene(ImageView(224, crop, 112))
     rng = np.random.default_rng(2)
     try:
@@ -85,10 +87,34 @@ def test_geoms_outside_the_view_are_left_out_and_the_image_stays_the_same():
             plain._renderer.update_scene(plain.env.data, camera=plain.camera)
             narrow_frustum(plain._renderer.scene, plain._box)
             np.testing.assert_array_equal(image, plain._renderer.render()[::-1, ::-1])
-            hidden = culled._cull.outside(culled.env.data)
+            hidden = culled.view_cull.outside(culled.env.data)
             assert len(hidden) >= 5 and (culled._renderer.model.geom_group[hidden] == HIDDEN_GEOM_GROUP).all()
         assert culled._renderer.scene.ngeom < plain._renderer.scene.ngeom
         assert (culled.env.model.geom_group[hidden] < HIDDEN_GEOM_GROUP).all()  # the simulation's model is untouched
+    finally:
+        culled.close()
+        plain.close()
+
+
+@pytest.mark.metaworld
+def test_the_cull_takes_the_frustum_mujoco_draws_a_mono_image_from():
+    """An ``mjvScene`` holds two eye cameras the camera's ``ipd`` (6.8 cm) apart and ``mjr_render``
+    draws a mono image from their average: a cull from one eye left out the door's geoms at the
+    view's edge on this trajectory (3 pixels at step 10)."""
+    from clipft.control.sim_world import FAST_MESH_CELL, SimWorld
+
+    task, view = PAPER_TASKS["door-close"], ImageView(224, (56, 28, 224, 196), 112)
+    culled, plain = (SimWorld(task, 1, steps=20, substeps=8, view=view, mesh_cell=FAST_MESH_CELL) for _ in range(2))
+    plain.scenes[0]._fixed_camera = False  # no cull: every geom drawn
+    rng = np.random.default_rng(0)
+    try:
+        first, second = culled.reset([Variation(0, 0)]), plain.reset([Variation(0, 0)])
+        for _ in range(12):
+            np.testing.assert_array_equal(first.images, second.images)
+            command = rng.uniform(-1, 1, (10, 3))[:1]  # trial 0 of a lockstep batch of 10
+            culled.act(command)
+            plain.act(command)
+            first, second = culled.observe(), plain.observe()
     finally:
         culled.close()
         plain.close()

@@ -14,6 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from clipft.sim.frustum import FrustumCull, is_fixed_camera, narrow_frustum
 from clipft.tasks import TaskSpec
 
 CAMERAS = ("corner4", "corner", "corner2", "corner3", "topview", "behindGripper", "gripperPOV")
@@ -111,86 +112,6 @@ class ImageView:
         if flipped:  # the stored image is MuJoCo's rotated 180 degrees
             x0, y0, x1, y1 = self.camera_size - x1, self.camera_size - y1, self.camera_size - x0, self.camera_size - y0
         return tuple(value / self.camera_size for value in (x0, y0, x1, y1))
-
-
-def narrow_frustum(scene, box: tuple[float, float, float, float]) -> None:
-    """Narrow the frustum of an updated ``mjvScene`` (a square camera image) to ``box``
-    (left, top, right, bottom fractions of the image): the viewport then shows only that region."""
-    for camera in scene.camera:
-        half_width = (camera.frustum_top - camera.frustum_bottom) / 2  # square image: width = height
-        left = camera.frustum_center - half_width
-        top, height = camera.frustum_top, camera.frustum_top - camera.frustum_bottom
-        new_left, new_right = left + 2 * half_width * box[0], left + 2 * half_width * box[2]
-        camera.frustum_center = (new_left + new_right) / 2
-        camera.frustum_width = (new_right - new_left) / 2
-        camera.frustum_top, camera.frustum_bottom = top - height * box[1], top - height * box[3]
-
-
-HIDDEN_GEOM_GROUP = 5
-"""A geom group MuJoCo's default ``mjvOption`` does not draw: geoms outside a view are moved into it."""
-
-
-class FrustumCull:
-    """Leaves out of a fixed camera's view the geoms that lie wholly outside its frustum.
-
-    MuJoCo sends every geom to the GL, and llvmpipe transforms every vertex of it; a model's view
-    of a crop leaves most of the Sawyer's base and shoulder (about half the faces) outside. A geom
-    whose bounding box (``geom_aabb``) has all 8 corners beyond one frustum plane cannot touch a
-    pixel (no shadows or reflections are drawn), so the image is the same without it. Planes and
-    infinite or height-field geoms are always drawn.
-    """
-
-    _CULLABLE = (2, 3, 4, 5, 6, 7)  # sphere, capsule, ellipsoid, cylinder, box, mesh
-
-    def __init__(self, render_model, camera) -> None:
-        """``render_model``: the renderer's own model (its ``geom_group`` is rewritten each frame);
-        ``camera``: the scene's ``mjvGLCamera`` after ``mjv_updateScene`` (and ``narrow_frustum``)."""
-        self.group = render_model.geom_group  # a view of the model's array: writes go to MuJoCo
-        self.groups = self.group.copy()
-        self.candidates = np.flatnonzero(
-            np.isin(render_model.geom_type, self._CULLABLE) & (self.groups < HIDDEN_GEOM_GROUP)
-        )
-        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=np.float64).T
-        aabb = render_model.geom_aabb[self.candidates]
-        self.corners = aabb[:, :3, None] + signs[None] * aabb[:, 3:, None]  # (G, 3, 8), geom frame
-        forward, up = np.array(camera.forward, dtype=np.float64), np.array(camera.up, dtype=np.float64)
-        right, near = np.cross(forward, up), float(camera.frustum_near)
-        half = (camera.frustum_top - camera.frustum_bottom) / 2  # square viewport: half width = half height
-        left, right_edge = camera.frustum_center - half, camera.frustum_center + half
-        self.origin = np.array(camera.pos, dtype=np.float64)[None, :, None]
-        # outward normals of the left, right, bottom, top and near planes, and their offsets
-        self.normals = np.stack(
-            [
-                -right + (left / near) * forward,
-                right - (right_edge / near) * forward,
-                -up + (camera.frustum_bottom / near) * forward,
-                up - (camera.frustum_top / near) * forward,
-                -forward,
-            ]
-        )[None]
-        self.offsets = np.array([0.0, 0.0, 0.0, 0.0, near])[None, :, None]
-
-    def outside(self, data) -> np.ndarray:
-        """Ids of the candidate geoms wholly outside the frustum in ``data``'s state."""
-        rotations = data.geom_xmat[self.candidates].reshape(-1, 3, 3)
-        world = data.geom_xpos[self.candidates, :, None] + rotations @ self.corners  # (G, 3, 8)
-        beyond = self.normals @ (world - self.origin) + self.offsets > 0  # (G, planes, 8)
-        return self.candidates[beyond.all(axis=2).any(axis=1)]
-
-    def apply(self, data) -> int:
-        """Hide the geoms outside the frustum for the next ``mjv_updateScene``; how many were hidden."""
-        hidden = self.outside(data)
-        self.group[:] = self.groups
-        self.group[hidden] = HIDDEN_GEOM_GROUP
-        return len(hidden)
-
-
-def is_fixed_camera(model, camera: str) -> bool:
-    """Whether the named camera is fixed in the world (its frustum is the same every frame)."""
-    import mujoco
-
-    index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
-    return index >= 0 and model.cam_bodyid[index] == 0 and model.cam_mode[index] == mujoco.mjtCamLight.mjCAMLIGHT_FIXED
 
 
 @dataclass(frozen=True)
@@ -403,8 +324,7 @@ class MetaWorldScene:
         """
         action = np.asarray(action, dtype=np.float32)
         env = self.env
-        for _ in range(substeps - 1):
-            self._advance_physics(action)
+        self._advance_physics(action, substeps - 1)
         if evaluate:
             raw, _reward, _terminated, _truncated, info = env.step(action)
             return Observation.from_env(env, raw), info
@@ -422,16 +342,32 @@ class MetaWorldScene:
             return {"success": False}
         return self.env.evaluate_state(observation.raw, np.asarray(action, dtype=np.float32))[1]
 
-    def _advance_physics(self, action: np.ndarray) -> None:
-        """What ``env.step`` does to the physics: mocap action, simulation, path length, sites."""
+    def _advance_physics(self, action: np.ndarray, count: int = 1) -> None:
+        """What ``env.step`` does to the physics, ``count`` times with the same action: mocap action,
+        simulation, path length, sites. The same operations in the same order as MetaWorld's
+        ``set_xyz_action`` and gymnasium's ``do_simulation`` (bit-identical state, tested), with the
+        action's clip and scale, the names' lookups and the checks done once instead of per step."""
         env = self.env
-        env.set_xyz_action(action[:3])
-        if env.curr_path_length >= env.max_path_length:
-            raise ValueError("You must reset the env manually once truncate==True")
-        env.do_simulation([action[-1], -action[-1]], n_frames=env.frame_skip)
-        env.curr_path_length += 1
-        for site in env._target_site_config:
-            env._set_pos_site(*site)
+        if count < 1:
+            return
+        mujoco, model, data = self._mujoco, env.model, env.data
+        delta = (np.clip(action[:3], -1, 1) * env.action_scale)[None]
+        ctrl = np.array([action[-1], -action[-1]])
+        quat = np.array([1, 0, 1, 0])
+        sites = [(model.site(name).id, position[:3]) for name, position in env._target_site_config]
+        for _ in range(count):
+            mocap = data.mocap_pos + delta
+            mocap[0, :] = np.clip(mocap[0, :], env.mocap_low, env.mocap_high)
+            data.mocap_pos = mocap
+            data.mocap_quat = quat
+            if env.curr_path_length >= env.max_path_length:
+                raise ValueError("You must reset the env manually once truncate==True")
+            data.ctrl[:] = ctrl
+            mujoco.mj_step(model, data, nstep=env.frame_skip)
+            mujoco.mj_rnePostConstraint(model, data)  # as gymnasium's do_simulation
+            env.curr_path_length += 1
+            for site, position in sites:
+                data.site_xpos[site] = position
 
     def controller_action(self, command: np.ndarray) -> np.ndarray:
         """The controller's per-axis command -> MetaWorld's action: xyz clipped to [-1, 1], the
@@ -482,6 +418,11 @@ class MetaWorldScene:
         return self._flip
 
     @property
+    def view_cull(self) -> FrustumCull | None:
+        """The view's ``FrustumCull`` (set up by the first ``updated_scene`` or ``render``); None without one."""
+        return self._cull
+
+    @property
     def scene_model(self):
         """The model that ``updated_scene`` draws (a renderer of several scenes builds its context from it)."""
         return self._scene_half().model
@@ -497,7 +438,7 @@ class MetaWorldScene:
         geoms outside a view culled, the frustum narrowed to it."""
         if self._cull is None and self._box is not None and self._fixed_camera:
             self._update_scene(renderer)  # the view's frustum, read once: the camera does not move
-            self._cull = FrustumCull(renderer.model, renderer.scene.camera[0])
+            self._cull = FrustumCull(renderer.model, renderer.scene)
         if self._cull is not None:
             self._cull.apply(self.env.data)
         self._update_scene(renderer)
