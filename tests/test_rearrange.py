@@ -317,6 +317,36 @@ def test_follow_repeats_gradient_moves_in_the_closed_loop_and_the_results_score_
     assert "The same for the gradient moves" in table
 
 
+def test_behaviour_can_start_away_and_overshoot_the_start_so_the_chair_leaves_its_range():
+    from clipft.collect.behaviour import BehaviourPolicy
+    from clipft.collect.config import BehaviourConfig
+
+    def farthest_beyond_start(**options):  # the most the chair got beyond its start's distance to the table (m)
+        scene = scene_of(CHAIR)
+        config = BehaviourConfig(end_tolerance=0.03, end_dwell_steps=1, **options)
+        policy = BehaviourPolicy(CHAIR, np.random.default_rng(0), config)
+        beyond = []
+        for episode in range(4):
+            observation = scene.reset(Variation.for_episode(5000, episode))
+            policy.reset(observation)
+            start = np.linalg.norm(observation.object_position[:2])
+            farthest = start
+            for _ in range(30):
+                observation, _info = scene.step(policy.act(observation))
+                farthest = max(farthest, np.linalg.norm(observation.object_position[:2]))
+            beyond.append(farthest - start)
+        scene.close()
+        return np.array(beyond)
+
+    assert farthest_beyond_start().max() < 0.25  # towards the table first, back at most near the start
+    overshooting = farthest_beyond_start(start_away=1.0, away_overshoot=1.0)
+    assert overshooting.mean() > 0.6 and overshooting.max() > 0.9
+    with pytest.raises(ValueError, match="start_away must be a probability"):
+        BehaviourConfig(start_away=1.5).validate()
+    with pytest.raises(ValueError, match="away_overshoot must be >= 0"):
+        BehaviourConfig(away_overshoot=-0.1).validate()
+
+
 def test_a_column_can_run_on_some_of_the_suites_tasks_and_its_other_cells_are_blank(tmp_path):
     from clipft.errors import ConfigError
     from clipft.eval.config import EvalConfig, ScorerConfig

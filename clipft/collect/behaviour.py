@@ -54,6 +54,8 @@ class BehaviourPolicy:
         """Start a new episode from its first observation."""
         self._initial_object = None if first is None else first.object_position.copy()
         self.phase = "towards"
+        if first is not None and self.config.start_away > 0 and self.rng.random() < self.config.start_away:
+            self.phase = "away"
         self._phase_steps = 0
         self._dwell = 0
         self._moved = False
@@ -64,6 +66,16 @@ class BehaviourPolicy:
 
     def _distance_along_motion(self, a: np.ndarray, b: np.ndarray) -> float:
         return float(np.linalg.norm((a - b)[self._axes]))
+
+    def _away_end(self, observation: Observation) -> np.ndarray:
+        """The away phase's end: the rollout's start, or ``away_overshoot`` beyond it from the goal."""
+        start = self._initial_object
+        if not self.config.away_overshoot:
+            return start
+        outward = np.zeros(3)
+        outward[self._axes] = (start - observation.target_position)[self._axes]
+        norm = np.linalg.norm(outward)
+        return start if norm == 0 else start + self.config.away_overshoot * outward / norm
 
     def _switch(self) -> None:
         self.phase = "away" if self.phase == "towards" else "towards"
@@ -79,7 +91,7 @@ class BehaviourPolicy:
         config = self.config
         if self._initial_object is None:
             self._initial_object = observation.object_position.copy()
-        end = observation.target_position if self.phase == "towards" else self._initial_object
+        end = observation.target_position if self.phase == "towards" else self._away_end(observation)
         self._recent_objects = (self._recent_objects + [observation.object_position])[-(config.stall_steps + 1) :]
         recent_travel = self._distance_along_motion(self._recent_objects[0], observation.object_position)
         self._moved = self._moved or recent_travel > 2 * config.stall_distance
@@ -108,7 +120,7 @@ class BehaviourPolicy:
             action = np.asarray(self._towards.get_action(observation.raw), dtype=np.float64)
         elif self.phase == "away" and self._away is not None:
             raw = observation.raw.copy()
-            raw[-3:] = self._initial_object  # the opposite task's goal is this episode's start
+            raw[-3:] = end  # the opposite task's goal is this episode's start (or beyond it: away_overshoot)
             action = np.asarray(self._away.get_action(raw), dtype=np.float64)
         else:  # no expert for this direction: smoothed random exploration
             self._explore_direction = 0.9 * self._explore_direction + 0.1 * self.rng.uniform(-1.0, 1.0, 3)

@@ -36,10 +36,21 @@ class BehaviourConfig:
     """...namely less than this travel (m) along its motion."""
     retreat_height: float = 0.15
     """At each reversal the hand first rises this far (m) above the handle."""
+    start_away: float = 0.0
+    """Probability that a rollout starts with the away phase instead of towards the goal (0: always
+    towards, every dataset before it)."""
+    away_overshoot: float = 0.0
+    """The away phase aims this far (m) beyond the rollout's start, along the line from the goal through
+    it (0: at the start). With both, the data hold the object leaving the camera's view, which rollouts
+    between the start and the goal never show."""
 
     def validate(self) -> None:
         if self.action_noise < 0:
             raise ConfigError(f"behaviour.action_noise must be >= 0, got {self.action_noise}")
+        if not 0 <= self.start_away <= 1:
+            raise ValueError(f"behaviour.start_away must be a probability in [0, 1], got {self.start_away}")
+        if self.away_overshoot < 0:
+            raise ValueError(f"behaviour.away_overshoot must be >= 0 (m), got {self.away_overshoot}")
         if not 0 <= self.reversal_probability <= 1:
             raise ConfigError(f"behaviour.reversal_probability must be in [0, 1], got {self.reversal_probability}")
         for name in ("end_dwell_steps", "phase_step_limit", "stall_steps"):
