@@ -1,10 +1,10 @@
 # Run: clipft collect datasets/rearrange-away.yaml
 # The chair twin driven away first and up to 1 m past its start (not the paper's): the chair leaving the
 # camera's view, which datasets/rearrange.yaml's rollouts (between the start and the table) never show.
-# 2,000 samples, seed 5000 (apart from collection 1000 up, held-out 2000, moves 3000 and 4000,
-# evaluation 0 up); 50 s on one core.
+# 500 samples for recipes/tiny-chair-away.yaml, seed 5000 (apart from collection 1000 up, held-out 2000,
+# moves 3000 and 4000, evaluation 0 up); 10 s on one core.
 task: chair-rearrangement
-samples: 2000
+samples: 500
 output: outputs/datasets/rearrange-away
 threshold: 0.001
 image_size: 224

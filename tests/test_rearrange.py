@@ -12,6 +12,7 @@ from conftest import Progress
 
 from clipft.control.closed_loop import GoalScorer, NullScorer, run_trials
 from clipft.control.controller import ControllerConfig
+from clipft.errors import ConfigError
 from clipft.sim.metaworld_scene import Variation
 from clipft.tasks import PAPER_TASKS, REARRANGE_TASKS, resolve_tasks
 
@@ -341,9 +342,9 @@ def test_behaviour_can_start_away_and_overshoot_the_start_so_the_chair_leaves_it
     assert farthest_beyond_start().max() < 0.25  # towards the table first, back at most near the start
     overshooting = farthest_beyond_start(start_away=1.0, away_overshoot=1.0)
     assert overshooting.mean() > 0.6 and overshooting.max() > 0.9
-    with pytest.raises(ValueError, match="start_away must be a probability"):
+    with pytest.raises(ConfigError, match="start_away must be a probability"):
         BehaviourConfig(start_away=1.5).validate()
-    with pytest.raises(ValueError, match="away_overshoot must be >= 0"):
+    with pytest.raises(ConfigError, match="away_overshoot must be >= 0"):
         BehaviourConfig(away_overshoot=-0.1).validate()
 
 

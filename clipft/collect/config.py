@@ -48,9 +48,9 @@ class BehaviourConfig:
         if self.action_noise < 0:
             raise ConfigError(f"behaviour.action_noise must be >= 0, got {self.action_noise}")
         if not 0 <= self.start_away <= 1:
-            raise ValueError(f"behaviour.start_away must be a probability in [0, 1], got {self.start_away}")
+            raise ConfigError(f"behaviour.start_away must be a probability in [0, 1], got {self.start_away}")
         if self.away_overshoot < 0:
-            raise ValueError(f"behaviour.away_overshoot must be >= 0 (m), got {self.away_overshoot}")
+            raise ConfigError(f"behaviour.away_overshoot must be >= 0 (m), got {self.away_overshoot}")
         if not 0 <= self.reversal_probability <= 1:
             raise ConfigError(f"behaviour.reversal_probability must be in [0, 1], got {self.reversal_probability}")
         for name in ("end_dwell_steps", "phase_step_limit", "stall_steps"):
