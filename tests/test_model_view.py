@@ -87,7 +87,7 @@ def test_geoms_outside_the_view_are_left_out_and_the_image_stays_the_same(crop):
             plain._renderer.update_scene(plain.env.data, camera=plain.camera)
             narrow_frustum(plain._renderer.scene, plain._box)
             np.testing.assert_array_equal(image, plain._renderer.render()[::-1, ::-1])
-            hidden = culled.view_cull.outside(culled.env.data)
+            hidden = culled._cull.outside(culled.env.data)
             assert len(hidden) >= 5 and (culled._renderer.model.geom_group[hidden] == HIDDEN_GEOM_GROUP).all()
         assert culled._renderer.scene.ngeom < plain._renderer.scene.ngeom
         assert (culled.env.model.geom_group[hidden] < HIDDEN_GEOM_GROUP).all()  # the simulation's model is untouched

@@ -418,11 +418,6 @@ class MetaWorldScene:
         return self._flip
 
     @property
-    def view_cull(self) -> FrustumCull | None:
-        """The view's ``FrustumCull`` (set up by the first ``updated_scene`` or ``render``); None without one."""
-        return self._cull
-
-    @property
     def scene_model(self):
         """The model that ``updated_scene`` draws (a renderer of several scenes builds its context from it)."""
         return self._scene_half().model
