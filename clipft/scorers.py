@@ -15,6 +15,7 @@ from typing import Literal
 
 from clipft.control.closed_loop import GoalScorer, NullScorer
 from clipft.control.controller import ControllerConfig
+from clipft.errors import ConfigError
 from clipft.models import ModelConfig
 from clipft.tasks import TaskSpec
 
@@ -41,6 +42,15 @@ class ScorerConfig:
     random_sign: bool | None = None
     """This column's controller.random_sign (an ablation: the signal's size with a random sign),
     overriding the suite's (None: the suite's)."""
+    c: float | None = None
+    """This column's random-move size c, overriding the suite's and the task's gains (None: those), so
+    one suite can hold a gain study."""
+    alpha: float | None = None
+    """This column's gradient step alpha, overriding the suite's and the task's gains (None: those)."""
+    goal_signal: Literal["per_axis", "scalar"] | None = None
+    """For kind goal: the oracle's form, overriding the task's (None: the task's): per_axis (the paper's
+    eq.) or scalar (the decrease of the whole squared distance, one number for every input, as a CLIP
+    signal is: the ceiling a perfect CLIP-like signal reaches with this controller)."""
     tasks: str = ""
     """The suite's tasks this column runs on, a comma list (empty: all of them), e.g. a model trained for
     one twin beside the shared model; its other cells are '-'."""
@@ -60,7 +70,14 @@ class ScorerConfig:
         """The column's CLIP model, as a list (empty unless kind is clip)."""
         return [self.model] if self.kind == "clip" else []
 
-    def validate_models(self) -> None:
+    def validate(self) -> None:
+        """The column's own settings (its model's too); one clear line for a bad value."""
+        for name in ("c", "alpha"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise ConfigError(f"scorer {self.name!r}: {name} must be > 0 (m), got {value}")
+        if self.goal_signal is not None and self.kind != "goal":
+            raise ConfigError(f"scorer {self.name!r}: goal_signal is for kind goal columns, not kind {self.kind}")
         for model in self.models():
             model.validate()
 
@@ -87,7 +104,8 @@ def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
     if config.kind == "ppo":
         raise ValueError(f"scorer {config.name!r}: a ppo column acts with its policy (load_column_policy)")
     if config.kind in ("goal", "none"):
-        scorer = GoalScorer(scalar=task.goal_signal == "scalar") if config.kind == "goal" else NullScorer()
+        form = config.goal_signal or task.goal_signal
+        scorer = GoalScorer(scalar=form == "scalar") if config.kind == "goal" else NullScorer()
         scorer.name = config.name
         return scorer
     from clipft.control.clip_scorer import ClipScorer
@@ -117,7 +135,7 @@ def check_column_policies(scorers: list[ScorerConfig], task_names: list[str], su
 def column_controller(controller: ControllerConfig, scorer: ScorerConfig, task: TaskSpec | None = None):
     """``controller`` (a suite's or a run's) with the column's ``follow``, then the task's own gains where
     it left a field at its default (e.g. c = 0.02 for box-rearrangement; with follow, the task's follow
-    gains), then the column's ``random_sign`` and ``signal_radius``."""
+    gains), then the column's ``c``, ``alpha``, ``random_sign`` and ``signal_radius``."""
     if scorer.follow is not None:
         controller = dataclasses.replace(controller, follow=scorer.follow)
     if task is not None and task.controller_defaults:
@@ -128,8 +146,9 @@ def column_controller(controller: ControllerConfig, scorer: ScorerConfig, task: 
             if getattr(controller, name) == getattr(defaults, name)
         }
         controller = dataclasses.replace(controller, **kept)
-    if scorer.random_sign is not None:
-        controller = dataclasses.replace(controller, random_sign=scorer.random_sign)
-    if scorer.signal_radius is None:
-        return controller
-    return dataclasses.replace(controller, signal_radius=scorer.signal_radius)
+    overrides = {
+        name: getattr(scorer, name)
+        for name in ("c", "alpha", "random_sign", "signal_radius")
+        if getattr(scorer, name) is not None
+    }
+    return dataclasses.replace(controller, **overrides) if overrides else controller

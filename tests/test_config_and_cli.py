@@ -194,6 +194,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
 
     suites = sorted((REPO / "eval").rglob("*.yaml"))
     assert [path.name for path in suites] == [
+        "box-ceiling.yaml",
         "demo.yaml",
         "paper-sim.yaml",
         "ppo-clip-reward.yaml",

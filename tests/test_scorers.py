@@ -4,6 +4,7 @@ import pytest
 
 from clipft.control.closed_loop import GoalScorer, NullScorer
 from clipft.control.controller import ControllerConfig
+from clipft.errors import ConfigError
 from clipft.scorers import ScorerConfig, build_scorer, check_column_policies, column_controller, load_scorer_models
 from clipft.tasks import PAPER_TASKS, REARRANGE_TASKS
 
@@ -57,3 +58,34 @@ def test_a_columns_random_sign_overrides_the_suites():
         ControllerConfig(random_sign=True), ScorerConfig(random_sign=False), drawer
     ).random_sign
     assert column_controller(ControllerConfig(random_sign=True), ScorerConfig(), drawer).random_sign
+
+
+def test_a_columns_gains_override_the_suites_and_the_tasks():
+    tuned = ScorerConfig(name="tuned", kind="none", follow=True, c=0.04, alpha=0.05)
+    box = column_controller(ControllerConfig(), tuned, BOX)  # over the box's follow gains (0.05, 0.03)
+    assert (box.follow, box.c, box.alpha) == (True, 0.04, 0.05)
+    assert column_controller(ControllerConfig(c=0.3), ScorerConfig(alpha=0.5), BOX).c == 0.3  # c left: the suite's
+    for bad in ({"c": 0.0}, {"alpha": -0.01}):
+        with pytest.raises(ConfigError, match="must be > 0"):
+            ScorerConfig(name="bad", **bad).validate()
+
+
+def test_a_goal_column_can_score_with_the_scalar_form_on_a_per_axis_task():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    assert BOX.goal_signal == "per_axis" and CHAIR.goal_signal == "scalar"
+    per_axis = build_scorer(ScorerConfig(name="Goal"), BOX, {})
+    scalar = build_scorer(ScorerConfig(name="Goal (scalar)", goal_signal="scalar"), BOX, {})
+    assert not per_axis.scalar and scalar.scalar
+    assert not build_scorer(ScorerConfig(goal_signal="per_axis"), CHAIR, {}).scalar  # and the other way
+    before = SimpleNamespace(object=np.zeros((1, 3)), target=np.array([[0.1, 0.1, 0.0]]))
+    after = SimpleNamespace(object=np.array([[0.02, -0.01, 0.0]]), target=before.target)
+    for scorer in (per_axis, scalar):
+        scorer.reset(before)
+    # x came 2 cm closer, y went 1 cm away: per axis they differ in sign; the scalar form is their sum
+    axes, total = per_axis.signal(after), scalar.signal(after)
+    assert axes[0, 0] > 0 > axes[0, 1] and total[0] == pytest.approx(axes[0].sum())
+    with pytest.raises(ConfigError, match="goal_signal is for kind goal"):
+        ScorerConfig(name="model", kind="clip", goal_signal="scalar").validate()

@@ -94,7 +94,7 @@ class EvalConfig:
         if len(set(names)) != len(names):
             raise ConfigError(f"scorer names must be unique, got {names}")
         for scorer in self.scorers:
-            scorer.validate_models()
+            scorer.validate()
             unknown = [name for name in scorer.task_names() if name not in {task.name for task in tasks}]
             if unknown or (scorer.tasks and not scorer.task_names()):
                 raise ConfigError(

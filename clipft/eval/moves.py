@@ -90,7 +90,7 @@ class MovesConfig:
                     f"scorer {scorer.name!r}: tasks {scorer.tasks!r} is for clipft eval's columns; collect-moves "
                     "records every column on every task of --task (give one spec per task instead)"
                 )
-            scorer.validate_models()
+            scorer.validate()
         self.controller.validate()
         check_writable(Path(self.output))
 

@@ -71,7 +71,7 @@ class RunConfig:
             )
         if self.scorer.kind == "ppo":
             raise ConfigError("--scorer.kind ppo acts in MetaWorld only; use goal, none or clip")
-        self.scorer.validate_models()
+        self.scorer.validate()
         if self.position not in ("robot", "marker"):
             raise ConfigError(f"--position must be robot or marker, got {self.position!r}")
         if self.marker_heading is not None and self.position != "marker":
