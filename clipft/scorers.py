@@ -75,7 +75,7 @@ class ScorerConfig:
         for name in ("c", "alpha"):
             value = getattr(self, name)
             if value is not None and not value > 0:
-                raise ConfigError(f"scorer {self.name!r}: {name} must be > 0 (m), got {value}")
+                raise ConfigError(f"scorer {self.name!r}: {name} must be > 0, got {value}")
         if self.goal_signal is not None and self.kind != "goal":
             raise ConfigError(f"scorer {self.name!r}: goal_signal is for kind goal columns, not kind {self.kind}")
         for model in self.models():
