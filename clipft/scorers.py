@@ -19,6 +19,9 @@ from clipft.errors import ConfigError
 from clipft.models import ModelConfig
 from clipft.tasks import TaskSpec
 
+COLUMN_CONTROLLER_FIELDS = ("c", "alpha", "random_sign", "signal_radius")
+"""The controller fields a column can set for itself (``follow`` is applied first, before the task's gains)."""
+
 
 @dataclass
 class ScorerConfig:
@@ -50,7 +53,7 @@ class ScorerConfig:
     goal_signal: Literal["per_axis", "scalar"] | None = None
     """For kind goal: the oracle's form, overriding the task's (None: the task's): per_axis (the paper's
     eq.) or scalar (the decrease of the whole squared distance, one number for every input, as a CLIP
-    signal is: the ceiling a perfect CLIP-like signal reaches with this controller)."""
+    signal is: what a perfect CLIP-like signal reaches with this controller)."""
     tasks: str = ""
     """The suite's tasks this column runs on, a comma list (empty: all of them), e.g. a model trained for
     one twin beside the shared model; its other cells are '-'."""
@@ -70,12 +73,16 @@ class ScorerConfig:
         """The column's CLIP model, as a list (empty unless kind is clip)."""
         return [self.model] if self.kind == "clip" else []
 
+    def controller_overrides(self) -> dict:
+        """The controller fields this column sets (those not None), applied over the suite's and the task's."""
+        return {name: getattr(self, name) for name in COLUMN_CONTROLLER_FIELDS if getattr(self, name) is not None}
+
     def validate(self) -> None:
         """The column's own settings (its model's too); one clear line for a bad value."""
-        for name in ("c", "alpha"):
-            value = getattr(self, name)
-            if value is not None and not value > 0:
-                raise ConfigError(f"scorer {self.name!r}: {name} must be > 0, got {value}")
+        try:  # the controller's own checks, on the column's overrides
+            dataclasses.replace(ControllerConfig(), **self.controller_overrides()).validate()
+        except ValueError as error:
+            raise ConfigError(f"scorer {self.name!r}: {error}") from error
         if self.goal_signal is not None and self.kind != "goal":
             raise ConfigError(f"scorer {self.name!r}: goal_signal is for kind goal columns, not kind {self.kind}")
         for model in self.models():
@@ -146,9 +153,5 @@ def column_controller(controller: ControllerConfig, scorer: ScorerConfig, task: 
             if getattr(controller, name) == getattr(defaults, name)
         }
         controller = dataclasses.replace(controller, **kept)
-    overrides = {
-        name: getattr(scorer, name)
-        for name in ("c", "alpha", "random_sign", "signal_radius")
-        if getattr(scorer, name) is not None
-    }
+    overrides = scorer.controller_overrides()
     return dataclasses.replace(controller, **overrides) if overrides else controller
