@@ -138,10 +138,9 @@ REARRANGE_TASKS: dict[str, TaskSpec] = {
         reverse_expert="clipft:RearrangeExpert",
         simulator="rearrange",
         controller_defaults=(("c", 0.02), ("approach", False), ("stuck_escape", False)),
-        # follow: 5-cm probes (the speed clamp: read better than 2-cm ones) and 3-cm gradient moves (alpha;
-        # with both 5 cm every move is a 5-cm diagonal and the reachable points form a lattice that can miss
-        # the 5-cm goal region); chosen on seeds 0-4 and confirmed on seeds 5-9 (docs/experiments.md)
-        follow_defaults=(("c", 0.05), ("alpha", 0.03)),
+        # follow: 5-cm probes (the speed clamp: read better than 2-cm ones) and 3-cm sign steps along the
+        # probe's commanded signs (an axis the yellow box stopped still gets a step; docs/experiments.md)
+        follow_defaults=(("c", 0.05), ("alpha", 0.03), ("sign_steps", True)),
         eval_positions=5,
         eval_trials_per_position=6,
     ),

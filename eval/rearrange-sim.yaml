@@ -28,7 +28,7 @@ scorers:
     architecture: clipft-tiny-p16-160
     pretrained: local-dir:outputs/runs/tiny-rearrange/export
 # clipft's follow controller (not the paper's): a gradient move is repeated while its own signal says it
-# helped, with the box's follow gains (c = 0.05, alpha = 0.03; the chair keeps c = 0.1)
+# helped, with the box's follow gains (c = 0.05, alpha = 0.03, sign steps; the chair keeps c = 0.1)
 - name: tiny (finetune, follow)
   kind: clip
   follow: true

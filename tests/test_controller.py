@@ -31,6 +31,20 @@ def test_even_step_is_rmsprop_of_the_clipped_gradient():
     np.testing.assert_allclose(control.v[0], v)
 
 
+def test_sign_steps_move_alpha_along_the_probes_signs_even_on_a_blocked_axis():
+    control = controller(approach=False, sign_steps=True, alpha=0.04)
+    control.reset(np.zeros((1, 3)), np.zeros((1, 3)))
+    probe = control.step(np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))  # t = 1: random, +-0.2 per axis
+    robot = np.array([[0.2 * np.sign(probe[0, 0]), 0.0, 0.0]])  # y and z stopped at contact
+    command = control.step(np.array([1e-6]), robot, np.zeros((1, 3)))  # t = 2: a tiny positive signal
+    np.testing.assert_allclose(command[0], 0.04 * np.sign(probe[0]))
+    np.testing.assert_allclose(control.v[0], 0.0)  # RMSprop's average is not used
+    control.step(np.zeros(1), robot, np.zeros((1, 3)))  # t = 3: random
+    probe = control.last_command[0].copy()
+    command = control.step(np.array([-0.3]), robot, np.zeros((1, 3)))  # t = 4: the probe hurt: back
+    np.testing.assert_allclose(command[0], -0.04 * np.sign(probe))
+
+
 def test_no_move_gives_no_gradient():
     control = controller(approach=False)
     control.reset(np.zeros((1, 3)), np.zeros((1, 3)))

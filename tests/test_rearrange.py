@@ -308,7 +308,7 @@ def test_follow_repeats_gradient_moves_in_the_closed_loop_and_the_results_score_
         return evaluate(suite, progress_factory=Progress())["success"]["box-rearrangement"]["Goal"]
 
     paper, follow = run(False), run(True)
-    # the follow column takes the box's follow gains (alpha 0.03 slows the oracle: 0.93 over 150 trials, docs/experiments.md)
+    # the follow column takes the box's follow gains (c 0.05, alpha 0.03, sign steps)
     assert paper["success_any"] == 1.0 and follow["success_any"] >= 0.6
     # the oracle's gradient moves all read right; following them adds moves to that count
     assert paper["gradient_signal_agreement"] == follow["gradient_signal_agreement"] == 1.0

@@ -15,7 +15,7 @@ BOX = REARRANGE_TASKS["box-rearrangement"]
 def test_a_follow_column_takes_the_tasks_follow_gains_where_the_suite_left_the_defaults():
     paper, follow = ScorerConfig(name="paper", kind="none"), ScorerConfig(name="follow", kind="none", follow=True)
     box = column_controller(ControllerConfig(), follow, BOX)
-    assert (box.follow, box.c, box.alpha) == (True, 0.05, 0.03)
+    assert (box.follow, box.c, box.alpha, box.sign_steps) == (True, 0.05, 0.03, True)
     assert (
         column_controller(ControllerConfig(), paper, BOX).c,
         column_controller(ControllerConfig(), paper, BOX).alpha,
@@ -61,9 +61,11 @@ def test_a_columns_random_sign_overrides_the_suites():
 
 
 def test_a_columns_gains_override_the_suites_and_the_tasks():
-    tuned = ScorerConfig(name="tuned", kind="none", follow=True, c=0.04, alpha=0.05)
+    tuned = ScorerConfig(name="tuned", kind="none", follow=True, c=0.04, alpha=0.05, sign_steps=True)
     box = column_controller(ControllerConfig(), tuned, BOX)  # over the box's follow gains (0.05, 0.03)
-    assert (box.follow, box.c, box.alpha) == (True, 0.04, 0.05)
+    assert (box.follow, box.c, box.alpha, box.sign_steps) == (True, 0.04, 0.05, True)
+    assert not column_controller(ControllerConfig(), ScorerConfig(), BOX).sign_steps  # the paper's controller
+    assert not column_controller(ControllerConfig(), ScorerConfig(follow=True, sign_steps=False), BOX).sign_steps
     assert column_controller(ControllerConfig(c=0.3), ScorerConfig(alpha=0.5), BOX).c == 0.3  # c left: the suite's
     for bad in ({"c": 0.0}, {"alpha": -0.01}):
         with pytest.raises(ConfigError, match="must be > 0"):

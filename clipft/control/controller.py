@@ -62,6 +62,13 @@ class ControllerConfig:
     """Height (m) above the object aimed at while stuck."""
     rmsprop: bool = True
     """Scale the gradient with RMSprop (off: f(dV) = alpha dV, the original randomized control)."""
+    sign_steps: bool = False
+    """Not the paper's: each gradient move is alpha sign(dV) per axis, a fixed step in the estimated
+    direction, in place of RMSprop's alpha dV / sqrt(v), whose size follows the signal's (it shrinks
+    near the goal, where a scalar signal's change is small; ``rmsprop`` is then unused), and dV is
+    divided by the commanded move instead of the measured one: an axis on which the probe was stopped
+    (by a wall, by the yellow box) still gets a step, back out of the contact where the signal says
+    the probe hurt. With follow, a step the signal reads as helping is repeated."""
     random_moves: bool = True
     """Alternate random and gradient moves (off: gradient moves only, estimated from the last move)."""
     min_displacement: float = 1e-9
@@ -170,7 +177,7 @@ class RandomizedController:
     def gradient(self, signal: np.ndarray, robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
         """dV (K, 3) from the signal numerator of the last move (eqs. grad, grad2, grad3)."""
         config = self.config
-        displacement = robot - self.robot_before
+        displacement = self.last_command if config.sign_steps else robot - self.robot_before
         dv = divide_by_displacement(np.broadcast_to(signal, robot.shape), displacement, config.min_displacement)
         if config.approach:
             target = self._approach_targets(robot, obj)
@@ -205,7 +212,9 @@ class RandomizedController:
         gradient_rows = ~(random_rows | follow_rows)
         command = np.zeros((self.trials, 3))
         if gradient_rows.any():
-            if config.rmsprop:
+            if config.sign_steps:
+                step = config.alpha * np.sign(dv)
+            elif config.rmsprop:
                 self.v = np.where(gradient_rows[:, None], config.beta * self.v + (1 - config.beta) * dv**2, self.v)
                 step = config.alpha * dv / (np.sqrt(self.v) + config.epsilon)
             else:
