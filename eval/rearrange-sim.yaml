@@ -6,9 +6,9 @@
 # 0.3 on random moves alone); table.md gives each seed's 30 trials and the pooled rate with its interval.
 # The fourth column drives the same model with clipft's follow controller; the fifth is the model of
 # recipes/tiny-rearrange-moves.yaml with the paper's controller; the sixth, on the chair only, that of
-# recipes/tiny-chair-moves.yaml (the same recipe on the chair alone); the seventh, on the chair only, that of
-# recipes/tiny-chair-away.yaml (with data of the chair leaving the view) with follow. --trials=30 runs the
-# paper's protocol once.
+# recipes/tiny-chair-moves.yaml (the same recipe on the chair alone); the seventh and eighth, on the chair
+# only, that of recipes/tiny-chair-away.yaml (with data of the chair leaving the view, those out of view under
+# one label) with follow and with the paper's controller. --trials=30 runs the paper's protocol once.
 tasks: chair-rearrangement,box-rearrangement
 trials: 150
 steps: 0
@@ -48,11 +48,17 @@ scorers:
   model:
     architecture: clipft-tiny-p16-160
     pretrained: local-dir:outputs/runs/tiny-chair-moves/export
-# recipes/tiny-chair-away.yaml's model (also the chair leaving the view) with clipft's follow controller
+# recipes/tiny-chair-away.yaml's model (also the chair leaving the view) with follow and the paper's controller
 - name: tiny (chair only + away data), follow
   kind: clip
   tasks: chair-rearrangement
   follow: true
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-chair-away/export
+- name: tiny (chair only + away data), paper's controller
+  kind: clip
+  tasks: chair-rearrangement
   model:
     architecture: clipft-tiny-p16-160
     pretrained: local-dir:outputs/runs/tiny-chair-away/export

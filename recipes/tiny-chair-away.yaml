@@ -3,9 +3,10 @@
 #      clipft train recipes/tiny-chair-away.yaml
 # recipes/tiny-chair-moves.yaml with 500 samples of the chair leaving the camera's view added to the chair's
 # 4,000 (datasets/rearrange-away.yaml; not the paper's data): at the view's edge the chair-only model reads
-# the chair vanishing as the chair under the table and drives it out. With clipft's follow controller this
-# model moves the chair under the table in 0.99 of 150 trials; with the paper's controller it does worse than
-# the chair-only model (docs/results.md, "Rearrangement twins"). 66 minutes on one core beside another training.
+# the chair vanishing as the chair under the table and drives it out. The frames whose chair has left the
+# view all get the lowest label (data.out_of_view_label, with pair_margin 1 mm so their ties are left out):
+# chair-less images that look alike are no longer ranked by a distance they do not show. The chair's model
+# for both controllers (docs/results.md, "Rearrangement twins"). 70 minutes on one core beside other jobs.
 output: outputs/runs/tiny-chair-away
 model:
   architecture: clipft-tiny-p16-160
@@ -17,6 +18,8 @@ data:
   validation_fraction: 0.1
   validation_pairs: 2000
   group_size: 8
+  pair_margin: 0.001
+  out_of_view_label: true
   move_datasets:
   - outputs/datasets/rearrange-moves/chair-rearrangement
   move_pairs: 32

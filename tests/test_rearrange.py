@@ -377,3 +377,32 @@ def test_a_column_can_run_on_some_of_the_suites_tasks_and_its_other_cells_are_bl
         bad.validate()
     with pytest.raises(ConfigError, match="tasks 'box-rearrangement' is for clipft eval's columns"):
         MovesConfig(task="box-rearrangement", scorers=suite.scorers[1:], output=str(tmp_path / "moves")).validate()
+
+
+def test_the_chairs_view_check_and_one_label_for_the_frames_out_of_view(tmp_path):
+    from clipft.collect.collector import collect
+    from clipft.collect.config import BehaviourConfig, CollectConfig
+    from clipft.collect.samples import load_samples
+    from clipft.sim.camera_view import points_in_view
+    from clipft.train.config import DataConfig
+    from clipft.train.data import load_task_frames
+
+    inside = points_in_view(CHAIR, "corner4", 224, np.array([[0.0, 0.0, 0.3], [6.0, -6.0, 0.3], [0.0, -20.0, 0.3]]))
+    assert inside.tolist() == [True, False, False]  # the table's centre; far off to the side; behind the camera
+    full = points_in_view(CHAIR, "corner4", 224, np.array([[0.0, 0.0, 0.3]]))
+    assert not points_in_view(CHAIR, "corner4", 224, np.array([[0.0, 0.0, 0.3]]), crop=[0, 0, 20, 20])[0] and full[0]
+    behaviour = BehaviourConfig(end_tolerance=0.03, end_dwell_steps=1, start_away=1.0, away_overshoot=1.0)
+    cfg = CollectConfig(
+        task="chair-rearrangement", samples=60, output=str(tmp_path), image_size=32, seed=5000, behaviour=behaviour
+    )
+    [result] = collect(cfg)
+    position = load_samples(result.root, ["object_position"])["object_position"]
+    out = ~points_in_view(CHAIR, "corner4", 32, position)
+    assert 0 < out.sum() < len(out)  # the chair left the view on some frames
+    plain = load_task_frames([str(result.root)], 16)[0].y.numpy()
+    [frames] = load_task_frames([str(result.root)], 16, out_of_view_label=True)
+    labelled = frames.y.numpy()
+    assert (labelled[out] == plain.min()).all() and (labelled[~out] == plain[~out]).all()
+    with pytest.raises(ConfigError, match="set data.pair_margin > 0"):
+        DataConfig(datasets=["d"], out_of_view_label=True).validate()
+    DataConfig(datasets=["d"], out_of_view_label=True, pair_margin=0.001).validate()

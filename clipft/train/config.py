@@ -22,6 +22,11 @@ class DataConfig:
     """Fraction of each task's episodes held out for validation (split by episode, never by frame)."""
     pair_margin: float = 0.0
     """Exclude pairs with |y2 - y1| below this (m); the paper uses none (0)."""
+    out_of_view_label: bool = False
+    """Not the paper's: the frames of a rearrangement twin whose object centre lies outside the model's
+    view of the camera image all get the task's lowest y. A chair driven out of view leaves images that
+    look alike whatever its distance, so their different labels are noise; one label makes their pairs
+    ties (left out: it needs pair_margin > 0) and keeps every frame in view above them."""
     in_batch_negatives: bool = False
     """Also contrast each feature difference with the texts of every task in the batch (not the paper's loss)."""
     validation_pairs: int = 2000
@@ -70,6 +75,11 @@ class DataConfig:
             raise ConfigError(f"data.validation_fraction must be in [0, 1), got {self.validation_fraction}")
         if self.pair_margin < 0:
             raise ConfigError(f"data.pair_margin must be >= 0, got {self.pair_margin}")
+        if self.out_of_view_label and self.pair_margin <= 0:
+            raise ConfigError(
+                "data.out_of_view_label gives the frames out of view one label: set data.pair_margin > 0 "
+                "(e.g. 0.001) so that their ties are left out of the pairs"
+            )
         if self.validation_pairs < 1:
             raise ConfigError(f"data.validation_pairs must be >= 1, got {self.validation_pairs}")
         if self.frame_stride < 1:

@@ -96,6 +96,20 @@ def stored_image_crop(meta: DatasetMeta, source: str, image_size: int, crop: lis
     return None
 
 
+def _view_check(meta: DatasetMeta, source: str, crop: list[int] | None):
+    """``points -> in view`` for a dataset's frames: its task's scene, camera and image size, the model's crop."""
+    from clipft.sim.camera_view import points_in_view
+    from clipft.tasks import TASKS
+
+    task = TASKS.get(meta.task)
+    if task is None or task.simulator != "rearrange":
+        raise ConfigError(
+            f"dataset {source}: data.out_of_view_label needs a rearrangement twin's dataset (chair- or "
+            f"box-rearrangement), whose object can leave the view; this one is {meta.task}"
+        )
+    return lambda points: points_in_view(task, meta.camera, meta.image_size, np.asarray(points), crop)
+
+
 def load_task_frames(
     sources: list[str],
     image_size: int,
@@ -104,6 +118,7 @@ def load_task_frames(
     crop: list[int] | None = None,
     columns: tuple[str, ...] = (),
     kind: str | None = None,
+    out_of_view_label: bool = False,
 ) -> list[TaskFrames]:
     """Load the frames of the given datasets, grouped by task, resized to ``image_size`` (first
     cropped to ``crop``, [left, top, right, bottom], when one is given: ``ModelConfig.image_crop``);
@@ -112,7 +127,9 @@ def load_task_frames(
     ``frame_stride`` k keeps every k-th stored frame (all episodes stay: less memory, the same
     variety). Images are decoded straight into one preallocated array per task. ``columns``: further
     numeric columns to keep (``TaskFrames.columns``); ``kind``: accept only datasets whose
-    ``DatasetMeta.source`` is this (``controller``: move datasets).
+    ``DatasetMeta.source`` is this (``controller``: move datasets). ``out_of_view_label``: frames whose
+    object centre lies outside the model's view of the camera image (``points_in_view``) all get the
+    task's lowest y (option ``data.out_of_view_label``).
     """
     import pyarrow.parquet as parquet
 
@@ -140,8 +157,10 @@ def load_task_frames(
                 f"dataset {source}: task {meta.task} has texts {meta.t1!r}/{meta.t2!r}, another dataset has {entry['t1']!r}/{entry['t2']!r}"
             )
         dataset_crop = stored_image_crop(meta, source, image_size, crop)
+        view = _view_check(meta, source, crop) if out_of_view_label else None
         for file in sorted((root / "data").glob("chunk-*/file-*.parquet")):
-            entry["files"].append((dataset_number, file, parquet.ParquetFile(file).metadata.num_rows, dataset_crop))
+            rows = parquet.ParquetFile(file).metadata.num_rows
+            entry["files"].append((dataset_number, file, rows, dataset_crop, view))
     if only_tasks:
         missing = sorted(set(only_tasks) - set(grouped))
         if missing:
@@ -150,14 +169,15 @@ def load_task_frames(
             )
     tasks = []
     for name, entry in grouped.items():
-        total = sum(len(range(0, rows, frame_stride)) for _, _, rows, _ in entry["files"])
+        total = sum(len(range(0, rows, frame_stride)) for _, _, rows, _, _ in entry["files"])
         if total < 2:
             raise ConfigError(f"task {name}: {total} frame(s) in the datasets; at least two are needed to form a pair")
         images = np.empty((total, 3, image_size, image_size), dtype=np.uint8)
-        y, episodes, filled = [], [], 0
+        y, episodes, outside, filled = [], [], [], 0
         extra: dict[str, list] = {column: [] for column in columns}
-        for dataset_number, file, _rows, dataset_crop in entry["files"]:
-            table = parquet.read_table(file, columns=[IMAGE_KEY, "y", "episode_index", *columns])
+        for dataset_number, file, _rows, dataset_crop, view in entry["files"]:
+            read = [IMAGE_KEY, "y", "episode_index", *columns, *(["object_position"] if view else [])]
+            table = parquet.read_table(file, columns=list(dict.fromkeys(read)))
             keep = range(0, table.num_rows, frame_stride)
             cells = table.column(IMAGE_KEY).to_pylist()
             for row in keep:
@@ -167,17 +187,24 @@ def load_task_frames(
             y += [float(np.asarray(values[row]).reshape(-1)[0]) for row in keep]
             indices = table.column("episode_index").to_pylist()
             episodes += [dataset_number * 1_000_000 + int(indices[row]) for row in keep]
+            if view:
+                positions = table.column("object_position").to_pylist()
+                outside += (~view([positions[row] for row in keep])).tolist()
+            else:
+                outside += [False] * len(keep)
             for column in columns:
                 values = table.column(column).to_pylist()
                 extra[column] += [np.asarray(values[row], dtype=np.float64).reshape(-1) for row in keep]
             del table, cells
+        labels = torch.tensor(y, dtype=torch.float64)
+        labels[torch.tensor(outside, dtype=torch.bool)] = labels.min()
         tasks.append(
             TaskFrames(
                 name=name,
                 t1=entry["t1"],
                 t2=entry["t2"],
                 images=torch.from_numpy(images),
-                y=torch.tensor(y, dtype=torch.float64),
+                y=labels,
                 episodes=torch.tensor(episodes, dtype=torch.int64),
                 columns={column: torch.from_numpy(np.stack(values)) for column, values in extra.items()},
             )

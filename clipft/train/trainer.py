@@ -88,7 +88,12 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     torch.manual_seed(derived_seed(cfg.seed, "init"))
     model, model_config, image_size, tokenizer = load_model(cfg.model)
     frames = load_task_frames(
-        cfg.data.datasets, image_size, cfg.data.tasks or None, cfg.data.frame_stride, image_crop_of(cfg.model)
+        cfg.data.datasets,
+        image_size,
+        cfg.data.tasks or None,
+        cfg.data.frame_stride,
+        image_crop_of(cfg.model),
+        out_of_view_label=cfg.data.out_of_view_label,
     )
     split_generator = torch.Generator().manual_seed(derived_seed(cfg.seed, "split"))
     splits = [split_by_episode(task, cfg.data.validation_fraction, split_generator) for task in frames]
