@@ -1,4 +1,4 @@
-# Run: clipft collect datasets/rearrange.yaml && clipft collect datasets/rearrange-heldout.yaml && clipft train recipes/tiny-rearrange.yaml && clipft collect-moves datasets/rearrange-moves.yaml && clipft collect-moves datasets/rearrange-moves-heldout.yaml && clipft train recipes/tiny-rearrange-moves.yaml && clipft train recipes/tiny-chair-moves.yaml && clipft collect datasets/rearrange-away.yaml && clipft train recipes/tiny-chair-away.yaml && clipft eval eval/rearrange-sim.yaml
+# Run: clipft collect datasets/rearrange.yaml && clipft collect datasets/rearrange-heldout.yaml && clipft train recipes/tiny-rearrange.yaml && clipft collect-moves datasets/rearrange-moves.yaml && clipft collect-moves datasets/rearrange-moves-heldout.yaml && clipft train recipes/tiny-rearrange-moves.yaml && clipft train recipes/tiny-chair-moves.yaml && clipft collect datasets/rearrange-away.yaml && clipft train recipes/tiny-chair-away.yaml && clipft train recipes/tiny-box-finetune.yaml && clipft eval eval/rearrange-sim.yaml
 # Simulated twins of the paper's real-robot tasks (section 5, Tables 7-8): chair- and box-rearrangement,
 # the paper's protocol of 5 initial positions x 6 trials, 200 steps of 0.2 s (chair) and 50 of 1.0 s (box),
 # each task's own gains (c = 0.1, c = 0.02); the tiny model (16-px patches at 160 px) fine-tuned on 4,000 samples per twin.
@@ -8,7 +8,8 @@
 # recipes/tiny-rearrange-moves.yaml with the paper's controller; the sixth, on the chair only, that of
 # recipes/tiny-chair-moves.yaml (the same recipe on the chair alone); the seventh and eighth, on the chair
 # only, that of recipes/tiny-chair-away.yaml (with data of the chair leaving the view, those out of view under
-# one label) with follow and with the paper's controller. --trials=30 runs the paper's protocol once.
+# one label) with follow and with the paper's controller; the ninth, on the box only, the fifth's model
+# fine-tuned on the box (recipes/tiny-box-finetune.yaml) with follow. --trials=30 runs the protocol once.
 tasks: chair-rearrangement,box-rearrangement
 trials: 150
 steps: 0
@@ -62,6 +63,13 @@ scorers:
   model:
     architecture: clipft-tiny-p16-160
     pretrained: local-dir:outputs/runs/tiny-chair-away/export
+- name: tiny (move pairs + box fine-tune, follow)
+  kind: clip
+  tasks: box-rearrangement
+  follow: true
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-box-finetune/export
 text_accuracy_datasets:
 - outputs/datasets/rearrange-heldout/chair-rearrangement
 - outputs/datasets/rearrange-heldout/box-rearrangement

@@ -18,6 +18,7 @@ def test_every_recipe_parses_and_validates():
         "demo.yaml",
         "multitask.yaml",
         "smoke.yaml",
+        "tiny-box-finetune.yaml",
         "tiny-chair-away.yaml",
         "tiny-chair-moves.yaml",
         "tiny-multitask-graded.yaml",
