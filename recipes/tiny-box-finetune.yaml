@@ -2,8 +2,8 @@
 # recipes/tiny-rearrange-moves.yaml's model fine-tuned on the box twin alone (not the paper's): 750 more steps
 # of the same loss on the box's 4,000 samples and 32 of its controller moves a step, from a learning rate of
 # 2e-4. The shared model's box validation was still rising when its schedule ended; these steps take its
-# held-out move agreement on the box from 0.82 to 0.86. The model of the box's follow column in
-# eval/box-ceiling.yaml. 34 minutes on one core beside another training.
+# held-out move agreement on the box from 0.82 to 0.86. The box's model with both controllers in
+# eval/box-ceiling.yaml (follow in eval/rearrange-sim.yaml). 34 minutes on one core beside another training.
 output: outputs/runs/tiny-box-finetune
 model:
   architecture: clipft-tiny-p16-160
