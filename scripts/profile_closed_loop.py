@@ -93,19 +93,15 @@ def main() -> int:
     lockstep = None
 
     def observe_lockstep() -> np.ndarray:
-        """The fast path: the K scenes drawn in one GL context and read back once (LockstepRenderer)."""
+        """The fast path: the K scenes drawn in one GL context and read back once (LockstepRenderer:
+        each scene's fixed part kept, its moving geoms drawn over it), timed as one stage."""
         nonlocal lockstep
         from clipft.sim.lockstep_render import LockstepRenderer
 
         if lockstep is None:
             lockstep = LockstepRenderer(world.scenes, view.size)
-        timed("GL context switch", lockstep.make_current)
-        for number, scene in enumerate(world.scenes):
-            mjv = timed("frustum cull + scene update (updated_scene)", scene.updated_scene)
-            timed("mjr_render", lockstep.draw, number, mjv)
-        timed("read-back (mjr_readPixels)", lockstep.read_back)
         images = np.empty((len(world.scenes), view.size, view.size, 3), np.uint8)
-        return timed("flips and copies", lockstep.copy_out, range(len(world.scenes)), images)
+        return timed("render (LockstepRenderer.render)", lockstep.render, range(len(world.scenes)), images)
 
     def observe_images() -> np.ndarray:
         if view is not None:

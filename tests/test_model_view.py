@@ -256,3 +256,65 @@ def test_one_context_draws_the_lockstep_scenes_as_each_scene_renders_itself(monk
         renderer.close()
         for scene in own + drawn:
             scene.close()
+
+
+def _lockstep_pair(task: str, trials: int):
+    """Two lockstep renderers over the same trials: one draws each scene's fixed part once, the other whole scenes."""
+    from clipft.sim.lockstep_render import LockstepRenderer
+    from clipft.sim.metaworld_scene import MetaWorldScene
+
+    view = ImageView(224, (56, 28, 224, 196), 112)
+    worlds = [[MetaWorldScene(PAPER_TASKS[task], view=view, mesh_cell=0.004) for _ in range(trials)] for _ in range(2)]
+    for scenes in worlds:
+        for trial, scene in enumerate(scenes):
+            scene.reset(Variation.for_episode(0, trial))
+    return worlds, [LockstepRenderer(scenes, 112) for scenes in worlds]
+
+
+@pytest.mark.metaworld
+@pytest.mark.parametrize("task", ["drawer-open", "door-close", "window-open"])
+def test_the_fixed_part_drawn_once_gives_the_image_of_the_whole_scene(task):
+    """Each frame draws only the moving geoms over each scene's kept fixed part: bit for bit the
+    image of the whole scene, through a reset that moves the fixtures. A window's glass blends with
+    what lies behind it, so its scenes are drawn whole."""
+    worlds, (parts, whole) = _lockstep_pair(task, 3)
+    rng = np.random.default_rng(0)
+    images = [np.zeros((3, 112, 112, 3), dtype=np.uint8) for _ in range(2)]
+    try:
+        for step in range(12):
+            if step == 6:  # new variations: the fixtures move, the fixed parts are drawn again
+                kept = list(parts._background_poses)
+                for scenes in worlds:
+                    for trial, scene in enumerate(scenes):
+                        scene.reset(Variation.for_episode(0, trial + 3))
+            parts.render(range(3), images[0])
+            whole.render(range(3), images[1])
+            whole._composite[:] = False  # decided on the first frame: from now on, whole scenes
+            assert np.array_equal(images[0], images[1])
+            for scene_a, scene_b in zip(*worlds, strict=True):
+                action = scene_a.controller_action(rng.uniform(-1, 1, 3))
+                scene_a.step(action, substeps=4)
+                scene_b.step(action, substeps=4)
+        assert parts._composite.all() == (task != "window-open")
+        if task != "window-open":
+            assert len(worlds[0][0].fixed_geoms) >= 5
+            assert not any(np.array_equal(a, b) for a, b in zip(kept, parts._background_poses, strict=True))
+        else:
+            assert all(poses is None for poses in parts._background_poses)
+    finally:
+        for renderer in (parts, whole):
+            renderer.close()
+        for scene in worlds[0] + worlds[1]:
+            scene.close()
+
+
+@pytest.mark.metaworld
+def test_only_a_fixed_cameras_view_draws_its_parts():
+    scene = _scene()  # the whole camera image: no view
+    try:
+        with pytest.raises(ValueError, match="only a view of a fixed camera"):
+            scene.updated_scene("moving")
+        with pytest.raises(ValueError, match="unknown scene part 'static'; parts: all, fixed, moving"):
+            scene.updated_scene("static")
+    finally:
+        scene.close()

@@ -6,13 +6,21 @@ that one frame. Here the K scenes of one task (their ``updated_scene``, each cul
 as its own renderer would) are drawn into K viewports of one framebuffer, a row of K images, and
 read back together: one context, one wait. MuJoCo's drawing is the same; llvmpipe rounds a few
 edge pixels by one level differently away from the framebuffer's origin.
+
+The geoms fixed in the world (the table, the fixtures' cases, the walls: ``world_fixed_geoms``) look
+the same in every frame of a fixed camera when no shadows or reflections are drawn and every light
+is fixed. So each scene's fixed part is drawn once, its colour and depth kept, and each frame draws
+only the moving geoms and takes, pixel by pixel, whichever of the two is nearer: the image of the
+whole scene (tested), with about two fifths fewer geoms to draw. The fixed part is drawn again whenever one
+of its geoms has moved (a reset places the fixtures). Scenes with a transparent geom, which blends
+with what lies behind it, are drawn whole.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from clipft.sim.metaworld_scene import load_simulator, render_backend_error
+from clipft.sim.metaworld_scene import fixed_lights, load_simulator, render_backend_error
 
 MAX_WIDTH = 8192
 """Widest framebuffer used (pixels); more scenes than fit are drawn and read back in several rows."""
@@ -41,6 +49,14 @@ class LockstepRenderer:
             raise render_backend_error(error) from error
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._context)
         self._buffer = np.empty((height, width, 3), dtype=np.uint8)
+        self._depth = np.empty((height, width), dtype=np.float32)
+        self._background = np.empty((height, width, 3), dtype=np.uint8)  # each scene's fixed part
+        # the pixels as 3-byte items: copied where a mask says in one pass, not per colour channel
+        self._pixels = self._buffer.reshape(height, width * 3).view("V3")
+        self._background_pixels = self._background.reshape(height, width * 3).view("V3")
+        self._background_depth = np.full((height, width), np.inf, dtype=np.float32)  # inf: no fixed part
+        self._background_poses: list[np.ndarray | None] = [None] * len(scenes)  # its geoms' poses when drawn
+        self._composite: np.ndarray | None = None  # per scene: drawn in parts; decided on the first frame
         self._whole = mujoco.MjrRect(0, 0, width, height)
         self._rects = [
             mujoco.MjrRect((number % self.per_row) * size, (number // self.per_row) * size, size, size)
@@ -54,10 +70,58 @@ class LockstepRenderer:
         if not rows:
             return out
         self.make_current()
+        if self._composite is None:  # the first frame: whole scenes, then decide which are drawn in parts
+            self._composite = np.zeros(len(self.scenes), dtype=bool)
+            for row in rows:
+                drawn = self.scenes[row].updated_scene()
+                self.draw(row, drawn)
+                self._composite[row] = self._can_composite(row, drawn)
+            self.read_back()
+            return self.copy_out(rows, out)
+        stale = [row for row in rows if self._composite[row] and self._background_moved(row)]
+        if stale:
+            self._draw_backgrounds(stale)
         for row in rows:
-            self.draw(row, self.scenes[row].updated_scene())
-        self.read_back()
+            self.draw(row, self.scenes[row].updated_scene("moving" if self._composite[row] else "all"))
+        if self._composite[rows].any():
+            self._mujoco.mjr_readPixels(self._buffer, self._depth, self._whole, self._context)
+            behind = self._depth >= self._background_depth  # ties: the fixed part, drawn first
+            np.copyto(self._pixels, self._background_pixels, where=behind)
+        else:
+            self.read_back()
         return self.copy_out(rows, out)
+
+    def _can_composite(self, row: int, drawn) -> bool:
+        """Whether scene ``row`` can be drawn as a kept fixed part and its moving geoms: a view of a
+        fixed camera, fixed lights, and no transparent geom in ``drawn``, its ``mjvScene`` just drawn
+        (``mjr_render`` marks the geoms it blends)."""
+        scene = self.scenes[row]
+        if not scene.fixed_view or not fixed_lights(scene.scene_model):
+            return False
+        return not any(drawn.geoms[number].transparent for number in range(drawn.ngeom))
+
+    def _fixed_poses(self, row: int) -> np.ndarray:
+        scene = self.scenes[row]
+        data, fixed = scene.env.data, scene.fixed_geoms
+        return np.concatenate([data.geom_xpos[fixed].ravel(), data.geom_xmat[fixed].ravel()])
+
+    def _background_moved(self, row: int) -> bool:
+        """Whether a fixed geom of scene ``row`` has moved since its fixed part was drawn."""
+        kept = self._background_poses[row]
+        return kept is None or not np.array_equal(kept, self._fixed_poses(row))
+
+    def _draw_backgrounds(self, rows: list[int]) -> None:
+        """Draw and keep the fixed part (colour and depth) of the scenes of ``rows``."""
+        for row in rows:
+            self.draw(row, self.scenes[row].updated_scene("fixed"))
+            self._background_poses[row] = self._fixed_poses(row)
+        self._mujoco.mjr_readPixels(self._buffer, self._depth, self._whole, self._context)
+        size = self.size
+        for row in rows:
+            top, left = (row // self.per_row) * size, (row % self.per_row) * size
+            tile = np.s_[top : top + size, left : left + size]
+            self._background[tile] = self._buffer[tile]
+            self._background_depth[tile] = self._depth[tile]
 
     def draw(self, row: int, scene) -> None:
         """Draw one updated ``mjvScene`` into the viewport of ``row`` (the context made current)."""

@@ -14,7 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from clipft.sim.frustum import FrustumCull, is_fixed_camera, narrow_frustum
+from clipft.sim.frustum import HIDDEN_GEOM_GROUP, FrustumCull, is_fixed_camera, narrow_frustum
 from clipft.tasks import TaskSpec
 
 CAMERAS = ("corner4", "corner", "corner2", "corner3", "topview", "behindGripper", "gripperPOV")
@@ -188,17 +188,40 @@ class SceneOnly:
         self._option = mujoco.MjvOption()
         self._cameras: dict[str, object] = {}
 
-    def update_scene(self, data, camera: str) -> None:
-        """``mujoco.Renderer.update_scene`` for a named fixed camera."""
+    def update_scene(self, data, camera: str, sites: bool = True) -> None:
+        """``mujoco.Renderer.update_scene`` for a named fixed camera; ``sites`` False: no sites drawn."""
         mujoco = self._mujoco
         if camera not in self._cameras:
             view = mujoco.MjvCamera()
             view.type = mujoco.mjtCamera.mjCAMERA_FIXED
             view.fixedcamid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
             self._cameras[camera] = view
+        groups = self._option.sitegroup.copy()
+        if not sites:
+            self._option.sitegroup[:] = 0
         mujoco.mjv_updateScene(
             self.model, data, self._option, None, self._cameras[camera], mujoco.mjtCatBit.mjCAT_ALL, self.scene
         )
+        self._option.sitegroup[:] = groups
+
+
+def world_fixed_geoms(model) -> np.ndarray:
+    """Ids of the geoms on bodies welded to the world (no joint or mocap body above them): they
+    move only when a reset moves their body (MetaWorld places its fixtures so)."""
+    bodies = model.geom_bodyid
+    return np.flatnonzero((model.body_weldid[bodies] == 0) & (model.body_mocapid[bodies] < 0))
+
+
+def fixed_lights(model) -> bool:
+    """Whether every light is fixed in the world, so that a world-fixed geom looks the same in every frame."""
+    load_simulator()
+    import mujoco
+
+    return bool(
+        np.all(model.body_weldid[model.light_bodyid] == 0)
+        and np.all(model.body_mocapid[model.light_bodyid] < 0)
+        and np.all(model.light_mode == mujoco.mjtCamLight.mjCAMLIGHT_FIXED)
+    )
 
 
 def simplified_meshes(model, cell: float):
@@ -297,6 +320,7 @@ class MetaWorldScene:
         self._renderer = None  # made on first render: trials that only need positions never open GL
         self._scene_only: SceneOnly | None = None  # for a renderer of several scenes (updated_scene)
         self._cull: FrustumCull | None = None  # a view's frustum, set up on the first frame
+        self._fixed_geoms: np.ndarray | None = None  # world_fixed_geoms of the rendered model, on first use
         self._flip = camera in FLIPPED_CAMERAS
         self._box = view.box(self._flip) if view is not None else None
         self._fixed_camera = is_fixed_camera(model, camera)
@@ -404,13 +428,33 @@ class MetaWorldScene:
         out[...] = image
         return out
 
-    def updated_scene(self):
+    def updated_scene(self, part: str = "all"):
         """MuJoCo's scene (``mjvScene``) of the current state, prepared as ``render`` draws it, for a
         renderer that draws the scenes of several trials at once (``clipft.sim.lockstep_render``):
-        this scene then opens no GL context of its own."""
+        this scene then opens no GL context of its own.
+
+        ``part`` (a view of a fixed camera only): "fixed", only the world-fixed geoms
+        (``world_fixed_geoms``) and no sites; "moving", everything else. A renderer draws the fixed
+        part once and only the moving part each frame (``clipft.sim.lockstep_render``).
+        """
+        if part not in ("all", "fixed", "moving"):
+            raise ValueError(f"unknown scene part {part!r}; parts: all, fixed, moving")
         scene_only = self._scene_half()
-        self._prepare_scene(scene_only)
+        self._prepare_scene(scene_only, part)
         return scene_only.scene
+
+    @property
+    def fixed_view(self) -> bool:
+        """Whether this scene renders a view of a fixed camera (set up by its first frame): only
+        such a scene draws its parts (``updated_scene``)."""
+        return self._cull is not None
+
+    @property
+    def fixed_geoms(self) -> np.ndarray:
+        """Ids of the world-fixed geoms of the rendered model (``world_fixed_geoms``)."""
+        if self._fixed_geoms is None:
+            self._fixed_geoms = world_fixed_geoms(self.scene_model)
+        return self._fixed_geoms
 
     @property
     def flipped(self) -> bool:
@@ -428,19 +472,28 @@ class MetaWorldScene:
             self._scene_only = SceneOnly(self._render_model())
         return self._scene_only
 
-    def _prepare_scene(self, renderer) -> None:
+    def _prepare_scene(self, renderer, part: str = "all") -> None:
         """Update ``renderer``'s scene (a ``mujoco.Renderer`` or ``SceneOnly``) to the current state:
-        geoms outside a view culled, the frustum narrowed to it."""
+        geoms outside a view culled, the frustum narrowed to it; ``part``: as ``updated_scene``."""
         if self._cull is None and self._box is not None and self._fixed_camera:
             self._update_scene(renderer)  # the view's frustum, read once: the camera does not move
             self._cull = FrustumCull(renderer.model, renderer.scene)
         if self._cull is not None:
             self._cull.apply(self.env.data)
-        self._update_scene(renderer)
+        if part != "all":
+            if self._cull is None:
+                raise ValueError("only a view of a fixed camera draws its parts; this scene draws all of it")
+            fixed = np.zeros(renderer.model.ngeom, dtype=bool)
+            fixed[self.fixed_geoms] = True
+            renderer.model.geom_group[fixed if part == "moving" else ~fixed] = HIDDEN_GEOM_GROUP
+        self._update_scene(renderer, sites=part != "fixed")
 
-    def _update_scene(self, renderer) -> None:
+    def _update_scene(self, renderer, sites: bool = True) -> None:
         """MuJoCo's scene of the current state from this camera, narrowed to the view if there is one."""
-        renderer.update_scene(self.env.data, camera=self.camera)
+        if sites:
+            renderer.update_scene(self.env.data, camera=self.camera)
+        else:
+            renderer.update_scene(self.env.data, camera=self.camera, sites=False)
         if self._box is not None:
             narrow_frustum(renderer.scene, self._box)
 
