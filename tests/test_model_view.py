@@ -297,7 +297,7 @@ def test_the_fixed_part_drawn_once_gives_the_image_of_the_whole_scene(task):
                 scene_b.step(action, substeps=4)
         assert parts._composite.all() == (task != "window-open")
         if task != "window-open":
-            assert len(worlds[0][0].fixed_geoms) >= 5
+            assert worlds[0][0].fixed_geoms.sum() >= 5
             assert not any(np.array_equal(a, b) for a, b in zip(kept, parts._background_poses, strict=True))
         else:
             assert all(poses is None for poses in parts._background_poses)

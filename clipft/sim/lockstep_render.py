@@ -70,20 +70,19 @@ class LockstepRenderer:
         if not rows:
             return out
         self.make_current()
-        if self._composite is None:  # the first frame: whole scenes, then decide which are drawn in parts
+        first = self._composite is None  # the first frame: whole scenes, then decide which are drawn in parts
+        if first:
             self._composite = np.zeros(len(self.scenes), dtype=bool)
-            for row in rows:
-                drawn = self.scenes[row].updated_scene()
-                self.draw(row, drawn)
-                self._composite[row] = self._can_composite(row, drawn)
-            self.read_back()
-            return self.copy_out(rows, out)
+        composite = self._composite[rows].any()
         stale = [row for row in rows if self._composite[row] and self._background_moved(row)]
         if stale:
             self._draw_backgrounds(stale)
         for row in rows:
-            self.draw(row, self.scenes[row].updated_scene("moving" if self._composite[row] else "all"))
-        if self._composite[rows].any():
+            drawn = self.scenes[row].updated_scene("moving" if self._composite[row] else "all")
+            self.draw(row, drawn)
+            if first:
+                self._composite[row] = self._can_composite(row, drawn)
+        if composite:
             self._mujoco.mjr_readPixels(self._buffer, self._depth, self._whole, self._context)
             behind = self._depth >= self._background_depth  # ties: the fixed part, drawn first
             np.copyto(self._pixels, self._background_pixels, where=behind)
@@ -116,10 +115,8 @@ class LockstepRenderer:
             self.draw(row, self.scenes[row].updated_scene("fixed"))
             self._background_poses[row] = self._fixed_poses(row)
         self._mujoco.mjr_readPixels(self._buffer, self._depth, self._whole, self._context)
-        size = self.size
         for row in rows:
-            top, left = (row // self.per_row) * size, (row % self.per_row) * size
-            tile = np.s_[top : top + size, left : left + size]
+            tile = self._tile(row)
             self._background[tile] = self._buffer[tile]
             self._background_depth[tile] = self._depth[tile]
 
@@ -133,13 +130,17 @@ class LockstepRenderer:
 
     def copy_out(self, rows, out: np.ndarray) -> np.ndarray:
         """Write the read-back images of ``rows`` into ``out[row]``, upright as each scene's ``render``."""
-        size = self.size
         for row in rows:
-            top, left = (row // self.per_row) * size, (row % self.per_row) * size
-            tile = self._buffer[top : top + size, left : left + size]  # GL's rows: bottom first
+            tile = self._buffer[self._tile(row)]  # GL's rows: bottom first
             # mujoco.Renderer flips the rows; a flipped (corner) camera turns the image 180 degrees
             out[row] = tile[:, ::-1] if self.scenes[row].flipped else tile[::-1]
         return out
+
+    def _tile(self, row: int) -> tuple[slice, slice]:
+        """Where the viewport of ``row`` lies in the framebuffer's arrays (rows, columns)."""
+        size = self.size
+        top, left = (row // self.per_row) * size, (row % self.per_row) * size
+        return np.s_[top : top + size, left : left + size]
 
     def make_current(self) -> None:
         """Make this renderer's GL context the current one (before ``draw``)."""

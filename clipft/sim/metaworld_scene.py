@@ -199,17 +199,19 @@ class SceneOnly:
         groups = self._option.sitegroup.copy()
         if not sites:
             self._option.sitegroup[:] = 0
-        mujoco.mjv_updateScene(
-            self.model, data, self._option, None, self._cameras[camera], mujoco.mjtCatBit.mjCAT_ALL, self.scene
-        )
-        self._option.sitegroup[:] = groups
+        try:
+            mujoco.mjv_updateScene(
+                self.model, data, self._option, None, self._cameras[camera], mujoco.mjtCatBit.mjCAT_ALL, self.scene
+            )
+        finally:
+            self._option.sitegroup[:] = groups
 
 
 def world_fixed_geoms(model) -> np.ndarray:
-    """Ids of the geoms on bodies welded to the world (no joint or mocap body above them): they
-    move only when a reset moves their body (MetaWorld places its fixtures so)."""
+    """Which geoms (a mask over the model's) are on bodies welded to the world (no joint or mocap
+    body above them): they move only when a reset moves their body (MetaWorld places its fixtures so)."""
     bodies = model.geom_bodyid
-    return np.flatnonzero((model.body_weldid[bodies] == 0) & (model.body_mocapid[bodies] < 0))
+    return (model.body_weldid[bodies] == 0) & (model.body_mocapid[bodies] < 0)
 
 
 def fixed_lights(model) -> bool:
@@ -451,7 +453,7 @@ class MetaWorldScene:
 
     @property
     def fixed_geoms(self) -> np.ndarray:
-        """Ids of the world-fixed geoms of the rendered model (``world_fixed_geoms``)."""
+        """The world-fixed geoms of the rendered model, a mask (``world_fixed_geoms``)."""
         if self._fixed_geoms is None:
             self._fixed_geoms = world_fixed_geoms(self.scene_model)
         return self._fixed_geoms
@@ -483,8 +485,7 @@ class MetaWorldScene:
         if part != "all":
             if self._cull is None:
                 raise ValueError("only a view of a fixed camera draws its parts; this scene draws all of it")
-            fixed = np.zeros(renderer.model.ngeom, dtype=bool)
-            fixed[self.fixed_geoms] = True
+            fixed = self.fixed_geoms
             renderer.model.geom_group[fixed if part == "moving" else ~fixed] = HIDDEN_GEOM_GROUP
         self._update_scene(renderer, sites=part != "fixed")
 
