@@ -13,7 +13,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
-from clipft.control.closed_loop import GoalScorer, NullScorer
+from clipft.control.closed_loop import GoalScorer, NoiseScorer, NullScorer
 from clipft.control.controller import ControllerConfig
 from clipft.errors import ConfigError
 from clipft.models import ModelConfig
@@ -29,12 +29,16 @@ class ScorerConfig:
 
     name: str = "Goal"
     """Column title, e.g. Goal, ViT-B/32, tiny (finetune)."""
-    kind: Literal["goal", "clip", "none", "ppo"] = "goal"
+    kind: Literal["goal", "clip", "none", "noise", "ppo"] = "goal"
     """goal: the paper's Goal oracle (knows the target); clip: an open_clip model scoring images;
     none: no signal at all (the approach term, stuck escape and random moves alone: an ablation);
+    noise: Gaussian noise of size ``sigma`` in place of a signal (a model-free control of a signal's size);
     ppo: the paper's PPO baseline, a policy from clipft baseline ppo acting instead of the controller."""
     model: ModelConfig = field(default_factory=ModelConfig)
     """For kind clip: the model (e.g. pretrained: local-dir:outputs/runs/tiny-multitask/export)."""
+    sigma: float = 0.0
+    """For kind noise: the standard deviation of the noise, one value per trial and step (e.g. 1e-4; a
+    tiny model's R1 - R2 on moves of the arm alone is 1e-3 to 1e-2)."""
     policy: str = ""
     """For kind ppo: the saved policy (e.g. outputs/runs/ppo-multitask/policy.zip)."""
     signal_radius: float | None = None
@@ -86,6 +90,10 @@ class ScorerConfig:
             dataclasses.replace(ControllerConfig(), **self.controller_overrides()).validate()
         except ValueError as error:
             raise ConfigError(f"scorer {self.name!r}: {error}") from error
+        if self.kind == "noise" and not self.sigma > 0:
+            raise ConfigError(f"scorer {self.name!r}: kind noise needs sigma > 0 (e.g. sigma: 1e-4), got {self.sigma}")
+        if self.kind != "noise" and self.sigma:
+            raise ConfigError(f"scorer {self.name!r}: sigma is for kind noise columns, not kind {self.kind}")
         if self.goal_signal is not None and self.kind != "goal":
             raise ConfigError(f"scorer {self.name!r}: goal_signal is for kind goal columns, not kind {self.kind}")
         for model in self.models():
@@ -113,9 +121,12 @@ def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
     column has no scorer: its policy (``load_column_policy``) acts instead of the controller."""
     if config.kind == "ppo":
         raise ValueError(f"scorer {config.name!r}: a ppo column acts with its policy (load_column_policy)")
-    if config.kind in ("goal", "none"):
+    if config.kind in ("goal", "none", "noise"):
         form = config.goal_signal or task.goal_signal
-        scorer = GoalScorer(scalar=form == "scalar") if config.kind == "goal" else NullScorer()
+        if config.kind == "goal":
+            scorer = GoalScorer(scalar=form == "scalar")
+        else:
+            scorer = NoiseScorer(config.sigma) if config.kind == "noise" else NullScorer()
         scorer.name = config.name
         return scorer
     from clipft.control.clip_scorer import ClipScorer

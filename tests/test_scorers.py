@@ -91,3 +91,36 @@ def test_a_goal_column_can_score_with_the_scalar_form_on_a_per_axis_task():
     assert axes[0, 0] > 0 > axes[0, 1] and total[0] == pytest.approx(axes[0].sum())
     with pytest.raises(ConfigError, match="goal_signal is for kind goal"):
         ScorerConfig(name="model", kind="clip", goal_signal="scalar").validate()
+
+
+def test_a_noise_column_draws_its_own_stream_per_trial_and_leaves_the_random_moves_alone():
+    import numpy as np
+
+    from clipft.control.closed_loop import NoiseScorer
+
+    noise = build_scorer(ScorerConfig(name="noise 1e-4", kind="noise", sigma=1e-4), PAPER_TASKS["drawer-open"], {})
+    assert isinstance(noise, NoiseScorer) and noise.name == "noise 1e-4" and not noise.needs_images
+
+    class Observation:
+        robot = np.zeros((3, 3))
+
+    def draws(trials):
+        rngs = [np.random.default_rng([0, trial]) for trial in trials]
+        noise.seed(rngs, len(trials))
+        noise.reset(Observation)
+        return np.stack([noise.signal(Observation) for _ in range(200)]), rngs
+
+    values, rngs = draws([0, 1, 2])
+    assert abs(values.std() - 1e-4) < 2e-5 and values.shape == (200, 3)
+    assert len({float(value) for value in values[0]}) == 3  # one value per trial, independent streams
+    assert [rng.random() for rng in rngs] == [np.random.default_rng([0, t]).random() for t in (0, 1, 2)]
+    again, _ = draws([2, 1, 0])  # a trial's noise does not depend on its place in the batch
+    np.testing.assert_array_equal(again[:, ::-1], values)
+
+
+def test_a_noise_column_needs_a_positive_sigma_and_sigma_is_for_noise_columns_only():
+    with pytest.raises(ConfigError, match="kind noise needs sigma > 0"):
+        ScorerConfig(name="n", kind="noise").validate()
+    with pytest.raises(ConfigError, match="sigma is for kind noise columns"):
+        ScorerConfig(name="g", kind="goal", sigma=1e-3).validate()
+    ScorerConfig(name="n", kind="noise", sigma=1e-3).validate()

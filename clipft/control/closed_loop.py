@@ -30,6 +30,38 @@ class NullScorer:
         return np.zeros(len(observation.robot))
 
 
+class NoiseScorer:
+    """Gaussian noise of a set size in place of a signal: one value per trial and step, the same on
+    every axis (as a CLIP scorer's R1 - R2 is).
+
+    The model-free control column: what a signal of size ``sigma`` and no direction earns the
+    paper's controller, which divides the signal by a move of a few mm and adds the approach term.
+    ``run_trials`` seeds it from the trials' generators (``seed``).
+    """
+
+    name = "Noise"
+    needs_images = False
+
+    def __init__(self, sigma: float):
+        if not sigma > 0:
+            raise ValueError(f"noise sigma must be > 0, got {sigma}")
+        self.sigma = float(sigma)
+        self._rngs: list[np.random.Generator] | None = None
+
+    def seed(self, rng, trials: int) -> None:
+        """Streams of its own, spawned from the controller's generator(s) (one Generator, or one per
+        trial): the noise does not shift the random moves, and a trial's noise does not depend on
+        its batch, shard or worker when each trial has its own generator."""
+        self._rngs = list(rng.spawn(trials)) if isinstance(rng, np.random.Generator) else [g.spawn(1)[0] for g in rng]
+
+    def reset(self, observation) -> None:
+        if self._rngs is None or len(self._rngs) != len(observation.robot):
+            raise ValueError(f"noise scorer: seed it with the generators of its {len(observation.robot)} trials")
+
+    def signal(self, observation) -> np.ndarray:
+        return self.sigma * np.array([rng.standard_normal() for rng in self._rngs])
+
+
 class GoalScorer:
     """The paper's Goal oracle: -(|r_i - x_i,o[t]|^2 - |r_i - x_i,o[t-1]|^2) per axis.
 
@@ -126,6 +158,8 @@ def run_trials(
     observation = world.reset(variations)
     if on_step is not None:
         on_step(0, observation, None)
+    if hasattr(scorer, "seed"):  # a scorer with random draws of its own (NoiseScorer)
+        scorer.seed(rng, world.trials)
     scorer.reset(observation)
     controller = RandomizedController(config, world.trials, rng)
     controller.reset(observation.robot, observation.object)
