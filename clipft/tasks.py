@@ -59,13 +59,17 @@ class TaskSpec:
     """The task's gains for clipft's follow controller (``ControllerConfig.follow``, not the paper's), used
     in place of ``controller_defaults``' where a suite with follow on leaves the controller at its defaults."""
 
+    success_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Where the success rule measures from, relative to the object position (faucet-open: MetaWorld
+    compares the handle's end plus (-0.04, 0, 0.03) with the target); zero for every other task."""
+
     def controller_overrides(self, follow: bool = False) -> dict[str, float | bool]:
         """The task's own gains: the paper's, or with ``follow`` those tuned for the follow controller."""
         return dict(self.controller_defaults) | (dict(self.follow_defaults) if follow else {})
 
     def success_distance_of(self, handle_to_target: tuple[float, float, float]) -> float:
-        """The paper's success distance: the norm of the offset along ``success_axes``."""
-        return sum(handle_to_target[axis] ** 2 for axis in self.success_axes) ** 0.5
+        """The paper's success distance: the norm of the offset (less ``success_offset``) along ``success_axes``."""
+        return sum((handle_to_target[axis] - self.success_offset[axis]) ** 2 for axis in self.success_axes) ** 0.5
 
 
 def _paper_task(
@@ -108,6 +112,112 @@ PAPER_TASKS: dict[str, TaskSpec] = {
 }
 """The six tasks of the paper's multitask simulation (section 4), in the paper's order."""
 
+
+def _metaworld_task(
+    name: str,
+    t1: str,
+    t2: str,
+    distance: float,
+    axes: tuple[int, ...] = (0, 1, 2),
+    reverse: str | None = None,
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> TaskSpec:
+    """A MetaWorld v3 task beyond the paper's six, with MetaWorld's own success rule written as a
+    distance of the object (obs[4:7]) to ``_target_pos`` along ``axes`` (checked equal to
+    ``info['success']`` on every step of the scripted experts' episodes) and MetaWorld's 500 steps."""
+    task = _paper_task(name, reverse or name, t1, t2, distance, axes, 500)
+    return TaskSpec(
+        **{**task.__dict__, "reverse_expert": task.reverse_expert if reverse else None, "success_offset": offset}
+    )
+
+
+METAWORLD_TASKS: dict[str, TaskSpec] = {
+    task.name: task
+    for task in (
+        _metaworld_task("box-close", "put a lid on a box", "take a lid off a box", 0.08),
+        _metaworld_task("button-press", "press a button from the front", "release a button to the front", 0.02, (1,)),
+        _metaworld_task(
+            "button-press-topdown", "press a button from the top", "release a button to the top", 0.024, (2,)
+        ),
+        _metaworld_task(
+            "button-press-topdown-wall", "press a button from the top", "release a button to the top", 0.024, (2,)
+        ),
+        _metaworld_task(
+            "button-press-wall", "press a button from the front", "release a button to the front", 0.03, (1,)
+        ),
+        _metaworld_task(
+            "coffee-button",
+            "press the button of a coffee machine",
+            "release the button of a coffee machine",
+            0.02,
+            (1,),
+        ),
+        _metaworld_task(
+            "coffee-push", "push a mug under a coffee machine", "push a mug away from a coffee machine", 0.07
+        ),
+        _metaworld_task("dial-turn", "turn a dial", "turn a dial back", 0.07),
+        _metaworld_task(
+            "door-lock",
+            "lock a door by turning its lock down",
+            "unlock a door by turning its lock up",
+            0.02,
+            (2,),
+            "door-unlock",
+        ),
+        _metaworld_task(
+            "door-unlock",
+            "unlock a door by turning its lock up",
+            "lock a door by turning its lock down",
+            0.02,
+            (0,),
+            "door-lock",
+        ),
+        _metaworld_task(
+            "faucet-open",
+            "open a faucet by turning its handle",
+            "close a faucet by turning its handle",
+            0.07,
+            reverse="faucet-close",
+            offset=(-0.04, 0.0, 0.03),
+        ),
+        _metaworld_task(
+            "faucet-close",
+            "close a faucet by turning its handle",
+            "open a faucet by turning its handle",
+            0.07,
+            reverse="faucet-open",
+        ),
+        _metaworld_task("hand-insert", "push a puck into a hole", "push a puck away from a hole", 0.05),
+        _metaworld_task("handle-press", "press a handle down", "pull a handle up", 0.02, (2,), "handle-pull"),
+        _metaworld_task(
+            "handle-press-side", "press a handle down from the side", "pull a handle up from the side", 0.02, (2,)
+        ),
+        _metaworld_task("handle-pull", "pull a handle up", "press a handle down", 0.05, (2,), "handle-press"),
+        _metaworld_task(
+            "lever-pull", "pull a lever up", "push a lever down", 0.02616
+        ),  # MetaWorld: lever angle within pi/24
+        _metaworld_task("plate-slide", "slide a plate into a net", "slide a plate out of a net", 0.07),
+        _metaworld_task(
+            "plate-slide-side", "slide a plate sideways into a net", "slide a plate sideways out of a net", 0.07
+        ),
+        _metaworld_task("plate-slide-back", "slide a plate back out of a net", "slide a plate into a net", 0.07),
+        _metaworld_task(
+            "plate-slide-back-side", "slide a plate sideways out of a net", "slide a plate sideways into a net", 0.07
+        ),
+        _metaworld_task("push", "push a puck to a goal", "push a puck away from a goal", 0.05),
+        _metaworld_task("push-back", "push a puck back to a goal", "push a puck away from a goal", 0.07),
+        _metaworld_task("push-wall", "push a puck past a wall to a goal", "push a puck away from a goal", 0.07),
+        _metaworld_task("soccer", "kick a ball into a goal", "kick a ball away from a goal", 0.07),
+        _metaworld_task(
+            "sweep", "sweep a cube to the edge of a table", "sweep a cube away from the edge of a table", 0.05
+        ),
+        _metaworld_task("sweep-into", "sweep a cube into a hole", "sweep a cube away from a hole", 0.05, (0, 1)),
+    )
+}
+"""MetaWorld v3 tasks beyond the paper's six that a closed gripper can push, press or turn, each with
+MetaWorld's own success rule as an object-to-goal distance (docs/results.md, the survey). The other
+MetaWorld tasks need a grasp, or judge something other than the object's distance to its goal."""
+
 REARRANGE_TASKS: dict[str, TaskSpec] = {
     "chair-rearrangement": TaskSpec(
         name="chair-rearrangement",
@@ -147,8 +257,16 @@ REARRANGE_TASKS: dict[str, TaskSpec] = {
 }
 """Simulated twins of the paper's real-robot tasks (section 5, Table 6 texts), clipft's own scenes."""
 
-TASKS: dict[str, TaskSpec] = {**PAPER_TASKS, **REARRANGE_TASKS}
+TASKS: dict[str, TaskSpec] = {**PAPER_TASKS, **METAWORLD_TASKS, **REARRANGE_TASKS}
 """Every task with a name: ``--task all`` selects the paper's six MetaWorld tasks."""
+
+
+def check_texts(task: str, t1: str, t2: str) -> None:
+    """A task's own texts: both non-empty, and different."""
+    if not t1.strip() or not t2.strip():
+        raise TaskError(f"task {task!r}: --t1 and --t2 must both be non-empty texts")
+    if t1.strip() == t2.strip():
+        raise TaskError(f"task {task!r}: --t1 and --t2 must differ (got {t1!r} twice)")
 
 
 def custom_task(env_id: str, t1: str, t2: str, success_distance: float = 0.05, episode_steps: int = 500) -> TaskSpec:
@@ -159,10 +277,7 @@ def custom_task(env_id: str, t1: str, t2: str, success_distance: float = 0.05, e
     """
     if not env_id.endswith("-v3"):
         raise TaskError(f"task {env_id!r}: a task outside the table must be a MetaWorld v3 id ending in '-v3'")
-    if not t1.strip() or not t2.strip():
-        raise TaskError(f"task {env_id!r}: --t1 and --t2 must both be non-empty texts")
-    if t1.strip() == t2.strip():
-        raise TaskError(f"task {env_id!r}: --t1 and --t2 must differ (got {t1!r} twice)")
+    check_texts(env_id, t1, t2)
     name = env_id[: -len("-v3")]
     words = "".join(word.capitalize() for word in name.split("-"))
     return TaskSpec(
@@ -197,14 +312,15 @@ def resolve_tasks(selection: str, t1: str | None = None, t2: str | None = None) 
         raise TaskError("--t1/--t2 define the texts of one task; give a single --task with them")
     tasks = []
     for name in names:
-        short = name[: -len("-v3")] if name.endswith("-v3") and name[: -len("-v3")] in PAPER_TASKS else name
+        short = name[: -len("-v3")] if name.endswith("-v3") and name[: -len("-v3")] in TASKS else name
         if short in TASKS and not texts_given:
             tasks.append(TASKS[short])
         elif texts_given:
             if t1 is None or t2 is None:
                 raise TaskError(f"task {name!r}: give both --t1 and --t2")
             base = TASKS.get(short)
-            if base is not None:  # the paper's task with user texts: keep its success rule
+            if base is not None:  # a task of the table with user texts: keep its success rule
+                check_texts(name, t1, t2)
                 tasks.append(TaskSpec(**{**base.__dict__, "t1": t1.strip(), "t2": t2.strip()}))
             else:
                 tasks.append(custom_task(name if name.endswith("-v3") else f"{name}-v3", t1, t2))

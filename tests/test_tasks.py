@@ -81,15 +81,16 @@ def test_unknown_task_lists_the_valid_ones():
         ("", None, None, "empty"),
         ("drawer-open,drawer-open", None, None, "twice"),
         ("drawer-open,door-open", "a", "b", "single --task"),
-        ("button-press-v3", "press", None, "both --t1 and --t2"),
-        ("button-press-v3", "same", "same", "must differ"),
-        ("button-press", "press", "release", None),
+        ("pick-place-v3", "pick", None, "both --t1 and --t2"),
+        ("pick-place-v3", "same", "same", "must differ"),
+        ("button-press", "same", "same", "must differ"),
+        ("pick-place", "pick", "release", None),
     ],
 )
 def test_task_selection_errors(selection, t1, t2, expected):
     if expected is None:
         task = resolve_tasks(selection, t1, t2)[0]
-        assert (task.env_id, task.t1, task.t2, task.success_axes) == ("button-press-v3", "press", "release", (0, 1, 2))
+        assert (task.env_id, task.t1, task.t2, task.success_axes) == ("pick-place-v3", "pick", "release", (0, 1, 2))
         assert task.reverse_expert is None
         return
     with pytest.raises(TaskError, match=expected):
@@ -100,3 +101,43 @@ def test_paper_task_with_own_texts_keeps_its_success_rule():
     task = resolve_tasks("drawer-open", "pull the drawer", "push the drawer")[0]
     assert (task.t1, task.t2) == ("pull the drawer", "push the drawer")
     assert task.success_axes == (1,) and task.success_distance == 0.03
+
+
+def test_metaworld_tasks_beyond_the_papers_measure_from_their_offset_and_resolve_by_name():
+    from clipft.tasks import METAWORLD_TASKS
+
+    faucet, button = METAWORLD_TASKS["faucet-open"], METAWORLD_TASKS["button-press"]
+    assert faucet.success_distance_of((-0.04, 0.0, 0.03)) == pytest.approx(0.0)  # MetaWorld's handle-end offset
+    assert button.success_distance_of((0.5, 0.01, 0.5)) == pytest.approx(0.01)  # along y only
+    assert [task.name for task in resolve_tasks("push,lever-pull-v3")] == ["push", "lever-pull"]
+    assert not set(METAWORLD_TASKS) & set(PAPER_TASKS)
+    for task in METAWORLD_TASKS.values():
+        assert task.t1 != task.t2 and task.episode_steps == 500 and task.expert.endswith("V3Policy")
+
+
+@pytest.mark.metaworld
+@pytest.mark.parametrize(
+    "name", ["faucet-open", "button-press", "lever-pull", "sweep-into", "plate-slide-side", "door-lock"]
+)
+def test_metaworld_success_rules_of_the_table_agree_with_info_success_on_the_experts_steps(name):
+    """The table writes MetaWorld's success as a distance rule: it must say what info['success'] says."""
+    import numpy as np
+
+    from clipft.collect.behaviour import _load_policy
+    from clipft.sim.metaworld_scene import MetaWorldScene, Variation
+    from clipft.tasks import METAWORLD_TASKS
+
+    task = METAWORLD_TASKS[name]
+    scene, expert = MetaWorldScene(task), _load_policy(task.expert, task)
+    agree, successes = [], 0
+    try:
+        for index in (0, 1):
+            observation = scene.reset(Variation(0, index))
+            for _ in range(150):
+                observation, info = scene.step(np.asarray(expert.get_action(observation.raw)))
+                ours = scene.success_distance(observation) <= task.success_distance
+                agree.append(ours == bool(info["success"]))
+                successes += ours
+    finally:
+        scene.close()
+    assert all(agree) and successes > 0
