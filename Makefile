@@ -1,7 +1,10 @@
 # clipft: every target sets itself up on a fresh machine (venv, pip, apt) on first use.
 SHELL := /bin/bash
 VENV ?= .venv
-PYTHON_VERSION ?= python3.11
+# A Python >= 3.12 (lerobot 0.6 needs it): PYTHON if given, else python3.12 where it runs (Ubuntu 24.04's
+# system Python; a pyenv shim answers only when asked for a version), else pyenv's 3.12.1.
+PYTHON ?= $(shell for p in python3.12 "$$(pyenv root 2>/dev/null)/versions/3.12.1/bin/python3.12"; do \
+  "$$p" -c 'import sys; assert sys.version_info >= (3, 12)' >/dev/null 2>&1 && { echo "$$p"; break; }; done)
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.clipft-installed-$(shell cat constraints.txt pyproject.toml plugins/*/pyproject.toml | cksum | cut -d' ' -f1)
 EGL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
@@ -20,12 +23,14 @@ $(STAMP): constraints.txt pyproject.toml plugins/lerobot_robot_clipft/pyproject.
 	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
 	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq $$missing; \
 	fi
-	@[ -x $(PY) ] || $(PYTHON_VERSION) -m venv $(VENV)
+	@if [ ! -x $(PY) ]; then \
+	  [ -n "$(PYTHON)" ] || { echo "error: no Python >= 3.12 found; install one (Ubuntu 24.04: apt install python3.12-venv; Debian 12: pyenv install 3.12, see README) or pass PYTHON=/path/to/python3.12" >&2; exit 1; }; \
+	  $(PYTHON) -m venv $(VENV); \
+	fi
+	@$(PY) -c 'import sys; assert sys.version_info >= (3, 12)' 2>/dev/null || { echo "error: $(VENV) runs Python $$($(PY) -c 'import platform; print(platform.python_version())'); clipft needs >= 3.12: rm -rf $(VENV) and run make again" >&2; exit 1; }
 	$(PY) -m pip install -q -U pip
-	$(PY) -m pip install -q -c constraints.txt torch torchvision
-	$(PY) -m pip install -q -c constraints.txt -e '.[dev]'
-	$(PY) -m pip install -q --no-deps -c constraints.txt lerobot
-	$(PY) -m pip install -q --no-deps -e plugins/lerobot_robot_clipft
+	$(PY) -m pip install -q -c constraints.txt -e '.[dev]' -e plugins/lerobot_robot_clipft
+	$(PY) -m pip check
 	@rm -f $(VENV)/.clipft-installed-*
 	@touch $@
 
