@@ -145,7 +145,7 @@ def test_the_largest_whole_tasks_go_first_to_the_least_loaded_worker(tmp_path):
 
 
 def test_image_statistics_use_evenly_spaced_frames_and_are_restored(monkeypatch):
-    import lerobot.datasets.lerobot_dataset as lerobot_dataset
+    import lerobot.datasets.dataset_writer as dataset_writer
 
     from clipft.collect.writer import sampled_image_statistics
 
@@ -155,15 +155,15 @@ def test_image_statistics_use_evenly_spaced_frames_and_are_restored(monkeypatch)
         seen.update(episode_data)
         return {}
 
-    monkeypatch.setattr(lerobot_dataset, "compute_episode_stats", recorder)
+    monkeypatch.setattr(dataset_writer, "compute_episode_stats", recorder)
     features = {"observation.image": {"dtype": "image"}, "y": {"dtype": "float32"}}
     paths = [f"frame-{index}.png" for index in range(100)]
     values = np.arange(100.0)
     with sampled_image_statistics(5):
-        lerobot_dataset.compute_episode_stats({"observation.image": paths, "y": values}, features)
+        dataset_writer.compute_episode_stats({"observation.image": paths, "y": values}, features)
     assert seen["observation.image"] == ["frame-0.png", "frame-25.png", "frame-50.png", "frame-74.png", "frame-99.png"]
     assert seen["y"] is values
-    assert lerobot_dataset.compute_episode_stats is recorder
+    assert dataset_writer.compute_episode_stats is recorder
 
 
 def test_collection_units_are_the_fewest_rollouts_the_tasks_need():
@@ -174,8 +174,9 @@ def test_collection_units_are_the_fewest_rollouts_the_tasks_need():
 
 
 def test_batched_image_embedding_gives_lerobots_table_and_is_restored(tmp_path):
-    import lerobot.datasets.lerobot_dataset as lerobot_dataset
-    from lerobot.datasets.utils import embed_images, get_hf_features_from_features
+    import lerobot.datasets.dataset_writer as dataset_writer
+    from lerobot.datasets.feature_utils import get_hf_features_from_features
+    from lerobot.datasets.io_utils import embed_images
     from PIL import Image
 
     import datasets
@@ -199,9 +200,9 @@ def test_batched_image_embedding_gives_lerobots_table_and_is_restored(tmp_path):
 
     expected = embed_images(episode()).with_format("arrow")[:]
     with batched_image_embedding():
-        assert lerobot_dataset.embed_images is not embed_images
-        table = lerobot_dataset.embed_images(episode()).with_format("arrow")[:]
-    assert lerobot_dataset.embed_images is embed_images
+        assert dataset_writer.embed_images is not embed_images
+        table = dataset_writer.embed_images(episode()).with_format("arrow")[:]
+    assert dataset_writer.embed_images is embed_images
     assert table.equals(expected)
     assert table.column(IMAGE_KEY)[0]["bytes"].as_py() == open(paths[0], "rb").read()
 

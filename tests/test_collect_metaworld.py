@@ -56,7 +56,7 @@ def test_six_tasks_reload_with_plain_lerobot(six_task_datasets):
         assert result.complete and result.samples == cfg.samples
         dataset = load(result.root, result.task)
         assert dataset.num_frames == cfg.samples
-        assert dataset.meta.info["codebase_version"] == "v3.0"
+        assert dataset.meta.info.codebase_version == "v3.0"
         sample = dataset[len(dataset) // 2]
         assert set(sample) == expected_keys
         assert tuple(sample["observation.image"].shape) == (3, cfg.image_size, cfg.image_size)

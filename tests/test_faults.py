@@ -54,8 +54,7 @@ def build(root, episodes=EPISODE_LENGTHS, finalize=True, first_rollout=0):
             dataset.add_frame(frame(first_rollout + episode, step))
         dataset.save_episode()
         seal_episode(dataset)
-    dataset.image_writer.stop()
-    dataset.image_writer = None
+    dataset.writer.stop_image_writer()
     if finalize:
         dataset.finalize()
     return root
@@ -260,6 +259,25 @@ class FakeAccelerator:
             if self.fail_after is not None and number >= self.fail_after:
                 raise KeyboardInterrupt("killed")  # stands in for a kill: nothing after this runs
             (Path(folder) / f"part-{number}.bin").write_bytes(b"x" * 10)
+
+
+def test_a_dataset_lerobot_044_wrote_is_named_in_one_line_and_converted_by_repair(tmp_path, capsys):
+    """clipft with lerobot 0.4.4 left data_files_size_in_mb 0 in meta/info.json (its per-episode sealing);
+    lerobot 0.6 refuses to load that. clipft says so in one line, and ``clipft repair`` converts it in place."""
+    root = build(tmp_path / "ds")
+    info = json.loads((root / "meta" / "info.json").read_text())
+    assert info["data_files_size_in_mb"] == 100  # what clipft writes now (LeRobot's default)
+    info["data_files_size_in_mb"] = 0
+    (root / "meta" / "info.json").write_text(json.dumps(info, indent=4))
+    capsys.readouterr()
+    with pytest.raises(ValueError, match="must be positive"):
+        load(root)
+    assert main(["info", str(root)]) == 2  # the CLI's exit status for bad input
+    message = capsys.readouterr().err.strip()
+    assert "\n" not in message and "lerobot 0.4.4" in message and f"clipft repair {root}" in message
+    assert main(["repair", str(root)]) == 0
+    assert json.loads((root / "meta" / "info.json").read_text())["data_files_size_in_mb"] == 100
+    assert inspect_dataset(root).ok and load(root).num_frames == sum(EPISODE_LENGTHS)
 
 
 def test_a_checkpoint_killed_mid_save_is_never_taken_and_the_last_complete_one_survives(tmp_path):

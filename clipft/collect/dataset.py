@@ -26,6 +26,9 @@ IMAGE_KEY = "observation.image"
 FPS = 10
 """Nominal frame rate recorded in LeRobot's metadata: the paper's 0.1 s control step."""
 ROBOT_TYPE = "sawyer"
+VIDEO_BACKEND = "pyav"
+"""clipft's datasets hold PNGs, no video: naming LeRobot's PyAV backend skips its probe of torchcodec,
+which warns at length where FFmpeg's shared libraries are missing."""
 
 
 def dataset_features(image_size: int) -> dict:
@@ -213,17 +216,18 @@ def create_dataset(root: Path, task: TaskSpec, image_size: int):
         root=root,
         robot_type=ROBOT_TYPE,
         use_videos=False,
+        video_backend=VIDEO_BACKEND,
     )
-    dataset.image_writer = PngWriter()
+    dataset.writer.image_writer = PngWriter()
     return dataset
 
 
 def open_dataset(root: Path, task: TaskSpec):
-    """Reopen a finalized dataset to append episodes to it."""
+    """Reopen a finalized dataset to append episodes to it (LeRobot's ``resume``)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    dataset = LeRobotDataset(repo_id_for(task.name), root=root)
-    dataset.image_writer = PngWriter()
+    dataset = LeRobotDataset.resume(repo_id_for(task.name), root=root, video_backend=VIDEO_BACKEND)
+    dataset.writer.image_writer = PngWriter()
     return dataset
 
 

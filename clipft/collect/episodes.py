@@ -108,7 +108,7 @@ class EpisodeWriter:
                     self.on_saved(len(frames))
             except BaseException as error:  # surfaced to the caller by submit()/close()
                 self.error = error
-                if self.dataset.episode_buffer is not None and self.dataset.episode_buffer["size"] > 0:
+                if self.dataset.has_pending_frames():
                     self.dataset.clear_episode_buffer()
             finally:
                 self._queue.task_done()
@@ -120,13 +120,11 @@ class EpisodeWriter:
         self._queue.put(frames)
 
     def finish(self) -> None:
-        """``close``, then, whatever happened, stop the dataset's image writer and finalize it
-        (the dataset stays valid with every saved episode)."""
+        """``close``, then, whatever happened, finalize the dataset (LeRobot's ``finalize`` stops
+        its image writer too; the dataset stays valid with every saved episode)."""
         try:
             self.close()
         finally:
-            self.dataset.image_writer.stop()
-            self.dataset.image_writer = None
             self.dataset.finalize()
 
     def close(self) -> None:

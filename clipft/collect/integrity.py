@@ -42,17 +42,37 @@ class DatasetDamaged(ValueError):
     """A dataset whose files disagree or cannot be read; the message names the file and the repair."""
 
 
+SEALING_FILE_SIZE_MB = 1e-6
+"""The data-file size limit in memory while clipft records: below any file's size, so LeRobot's own
+rolling-file rule starts new data and episode-metadata files for every episode."""
+LEGACY_FILE_SIZE = (
+    "meta/info.json has data_files_size_in_mb 0, as clipft wrote it with lerobot 0.4.4 (lerobot 0.6 refuses 0)"
+)
+
+
 def seal_episode(dataset) -> None:
     """Make the episode just saved durable: close LeRobot's data and episode-metadata parquet
-    writers (footers written, metadata buffer flushed) with its own ``finalize``.
+    writers (footers written, metadata buffer flushed).
 
-    LeRobot keeps both writers open across episodes and would reopen the same file after a
-    ``finalize``; a data-file size limit of 0 makes its rolling-file rule start new files for
-    the next episode, so each episode lives in files that are complete once written.
+    LeRobot keeps both writers open across episodes. With the size limit of
+    ``SEALING_FILE_SIZE_MB`` in memory, its rolling-file rule puts the next episode into new files,
+    so each episode lives in files that are complete once written; ``meta/info.json`` is then
+    rewritten (atomically) with LeRobot's default limit, which loads anywhere.
     """
-    dataset.finalize()
-    dataset.meta.info["data_files_size_in_mb"] = 0
-    sort_stats(Path(dataset.root))  # LeRobot rewrote it, in set order, when it saved the episode
+    import dataclasses
+
+    from lerobot.datasets.utils import DEFAULT_DATA_FILE_SIZE_IN_MB
+
+    dataset.writer.close_writer()
+    dataset.meta._close_writer()  # LeRobot's own flush of the episode-metadata buffer and footer
+    root = Path(dataset.root)
+    info = dataclasses.replace(dataset.meta.info, data_files_size_in_mb=DEFAULT_DATA_FILE_SIZE_IN_MB)
+    _write_atomically(
+        root / "meta" / "info.json",
+        lambda temporary: temporary.write_text(json.dumps(info.to_dict(), indent=4, ensure_ascii=False)),
+    )
+    dataset.meta.info.data_files_size_in_mb = SEALING_FILE_SIZE_MB
+    sort_stats(root)  # LeRobot rewrote it, in set order, when it saved the episode
 
 
 def _relative(root: Path, path: Path) -> str:
@@ -110,6 +130,9 @@ def inspect_dataset(root: Path, images: bool = True) -> Inspection:
     except (OSError, ValueError) as error:
         problems.append(f"meta/info.json cannot be read ({type(error).__name__})")
         inspection.damaged_files.append("meta/info.json")
+
+    if info is not None and not info.get("data_files_size_in_mb", 1) > 0:
+        problems.append(LEGACY_FILE_SIZE)
 
     # data files: which rows of which episode each intact file holds
     rows_of: dict[int, list[tuple[str, int, int, int]]] = {}  # episode -> (file, count, first index, last index)
@@ -269,13 +292,12 @@ def repair_dataset(root: Path) -> Repair:
     import pandas as pd
     import pyarrow.parquet as parquet
     from lerobot.datasets.compute_stats import aggregate_stats
-    from lerobot.datasets.lerobot_dataset import CODEBASE_VERSION
-    from lerobot.datasets.utils import (
-        DEFAULT_FEATURES,
-        create_empty_dataset_info,
-        unflatten_dict,
-        write_stats,
-    )
+    from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
+    from lerobot.datasets.feature_utils import create_empty_dataset_info
+    from lerobot.datasets.io_utils import write_stats
+    from lerobot.datasets.utils import DEFAULT_DATA_FILE_SIZE_IN_MB
+    from lerobot.utils.constants import DEFAULT_FEATURES
+    from lerobot.utils.utils import unflatten_dict
 
     root = Path(root)
     inspection = inspect_dataset(root)
@@ -329,7 +351,10 @@ def repair_dataset(root: Path) -> Repair:
             {**dataset_features(meta.stored_size()), **DEFAULT_FEATURES},
             use_videos=False,
             robot_type=ROBOT_TYPE,
-        )
+        ).to_dict()
+        removed.append("meta/info.json")
+    if not info.get("data_files_size_in_mb", 1) > 0:  # clipft with lerobot 0.4.4 wrote 0
+        info["data_files_size_in_mb"] = DEFAULT_DATA_FILE_SIZE_IN_MB
         removed.append("meta/info.json")
     info["total_episodes"] = kept
     info["total_frames"] = int(sum(row["length"] for row in rows))

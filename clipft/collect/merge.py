@@ -46,14 +46,14 @@ def merge_datasets(sources: list[Path], destination: Path, repo_id: str, samples
     staging = destination.with_name(destination.name + ".merging")
     if staging.exists():
         shutil.rmtree(staging)
-    # A size limit of 0 keeps every source file a file of its own (one per episode, as sealed):
-    # LeRobot's default (100 MB) rereads and rewrites the growing destination file for each source file.
+    # concatenate_data=False keeps every source file a file of its own (one per episode, as sealed):
+    # packing them rereads and rewrites the growing destination file for each source file.
     aggregate_datasets(
         repo_ids=[repo_id] * len(sources),
         aggr_repo_id=repo_id,
         roots=list(sources),
         aggr_root=staging,
-        data_files_size_in_mb=0,
+        concatenate_data=False,
     )
     merged = DatasetMeta(**{**first.__dict__, "samples_target": samples_target})
     merged.write(staging)

@@ -49,9 +49,9 @@ def sampled_image_statistics(frames_per_episode: int) -> Iterator[None]:
     std, quantiles), a large share of collection time on a small CPU. The statistics stay LeRobot's own computation, only on fewer
     frames, as LeRobot itself already subsamples long episodes. Non-image features are untouched.
     """
-    import lerobot.datasets.lerobot_dataset as lerobot_dataset
+    import lerobot.datasets.dataset_writer as dataset_writer
 
-    original = lerobot_dataset.compute_episode_stats
+    original = dataset_writer.compute_episode_stats
 
     def compute_episode_stats(episode_data: dict, features: dict, *args, **kwargs):
         thinned = dict(episode_data)
@@ -62,11 +62,11 @@ def sampled_image_statistics(frames_per_episode: int) -> Iterator[None]:
                 thinned[key] = [paths[index] for index in indices]
         return original(thinned, features, *args, **kwargs)
 
-    lerobot_dataset.compute_episode_stats = compute_episode_stats
+    dataset_writer.compute_episode_stats = compute_episode_stats
     try:
         yield
     finally:
-        lerobot_dataset.compute_episode_stats = original
+        dataset_writer.compute_episode_stats = original
 
 
 @contextmanager
@@ -77,9 +77,9 @@ def batched_image_embedding() -> Iterator[None]:
     ``datasets`` rebuilds the table's schema for every frame: most of the cost of saving an episode.
     Applied to the whole table at once it gives the same table (tested).
     """
-    import lerobot.datasets.lerobot_dataset as lerobot_dataset
+    import lerobot.datasets.dataset_writer as dataset_writer
 
-    original = lerobot_dataset.embed_images
+    original = dataset_writer.embed_images
 
     def embed_images(dataset):
         from datasets.table import embed_table_storage
@@ -88,11 +88,11 @@ def batched_image_embedding() -> Iterator[None]:
         embedded = dataset.with_format("arrow").map(embed_table_storage, batched=True, batch_size=None)
         return embedded.with_format(**original_format)
 
-    lerobot_dataset.embed_images = embed_images
+    dataset_writer.embed_images = embed_images
     try:
         yield
     finally:
-        lerobot_dataset.embed_images = original
+        dataset_writer.embed_images = original
 
 
 @contextmanager

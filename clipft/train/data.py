@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from clipft.collect.dataset import CLIPFT_META, IMAGE_KEY, DatasetMeta
+from clipft.collect.dataset import CLIPFT_META, IMAGE_KEY, VIDEO_BACKEND, DatasetMeta
 from clipft.collect.integrity import check_dataset
 from clipft.errors import ConfigError
 
@@ -63,7 +63,7 @@ def resolve_dataset_root(source: str) -> Path:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     try:
-        dataset = LeRobotDataset(source)
+        dataset = LeRobotDataset(source, video_backend=VIDEO_BACKEND)
     except Exception as error:  # network, missing repo, ...
         raise ConfigError(
             f"dataset {source!r}: not a local folder, and loading it from the Hub failed: {error}"
