@@ -6,7 +6,14 @@ from pathlib import Path
 
 import numpy as np
 
-from clipft.collect.dataset import FEATURE_DOCS, REARRANGE_FEATURE_DOCS, DatasetMeta, repo_id_for, repo_id_from_root
+from clipft.collect.dataset import (
+    FEATURE_DOCS,
+    REARRANGE_FEATURE_DOCS,
+    VIDEO_BACKEND,
+    DatasetMeta,
+    repo_id_for,
+    repo_id_from_root,
+)
 from clipft.collect.integrity import check_dataset
 from clipft.collect.samples import coverage_of, load_samples
 
@@ -34,86 +41,84 @@ def write_card(root: Path, meta: DatasetMeta, total_frames: int, total_episodes:
     figure.savefig(histogram)
     plt.close(figure)
 
+    card = dataset_card(root, meta, total_frames, total_episodes, samples)
+    path = root / "README.md"
+    card.save(str(path))
+    return path
+
+
+DATASET_TEMPLATE = Path(__file__).resolve().parents[1] / "model_cards" / "dataset.md"
+"""clipft's part of a dataset card: ``model_cards/dataset.md`` at the top of the repository."""
+CARD_TAGS = ["clipft"]
+
+
+def dataset_description(root: Path, meta: DatasetMeta, total_frames: int, total_episodes: int, samples=None) -> str:
+    """clipft's part of the card (``model_cards/dataset.md``, a Jinja template): the task, its texts and
+    threshold, the y coverage, loading, the features and the command that reproduces the dataset."""
+    import jinja2
+
     from clipft.tasks import REARRANGE_TASKS
 
+    samples = samples if samples is not None else load_samples(root, ["y", "y_previous", "success"])
+    y = samples["y"].reshape(-1)
+    towards = int(((samples["y"] - samples["y_previous"]).reshape(-1) > 0).sum())
     rearrange = meta.task in REARRANGE_TASKS
     docs = {**FEATURE_DOCS, **REARRANGE_FEATURE_DOCS} if rearrange else FEATURE_DOCS
-    feature_rows = "\n".join(f"| `{key}` | {doc} |" for key, doc in docs.items())
     view_flags = ""
     if meta.view_size:
         view_flags = f" --view-size {meta.view_size}" + (f" --view-crop '{meta.view_crop}'" if meta.view_crop else "")
-    source = "clipft's simulated twin of the paper's real-robot task" if rearrange else "MetaWorld's"
     spread = coverage_of(samples)
-    coverage_rows = "\n".join(
-        f"| {low:.3f} .. {high:.3f} | {towards_count} | {away_count} |"
-        for low, high, towards_count, away_count in zip(
-            spread.bin_edges[:-1], spread.bin_edges[1:], spread.towards_per_bin, spread.away_per_bin, strict=True
-        )
+    template = jinja2.Environment(keep_trailing_newline=True).from_string(DATASET_TEMPLATE.read_text())
+    return template.render(
+        rearrange=rearrange,
+        source="clipft's simulated twin of the paper's real-robot task" if rearrange else "MetaWorld's",
+        task=meta.task,
+        env_id=meta.env_id,
+        t1=meta.t1,
+        t2=meta.t2,
+        delta_y=meta.delta_y,
+        camera=meta.camera,
+        images=meta.describe_images(),
+        image_size=meta.image_size,
+        success_distance=meta.success_distance,
+        success_axes=meta.success_axes,
+        total_frames=total_frames,
+        total_episodes=total_episodes,
+        towards=towards,
+        away=len(y) - towards,
+        y_range=f"{y.min():.3f} .. {y.max():.3f} m" if len(y) else "-",
+        seed=meta.seed,
+        clipft_version=meta.clipft_version,
+        coverage=list(
+            zip(spread.bin_edges[:-1], spread.bin_edges[1:], spread.towards_per_bin, spread.away_per_bin, strict=True)
+        ),
+        repo_id=repo_id_from_root(root),
+        root=str(root),
+        features=list(docs.items()),
+        samples_target=meta.samples_target,
+        view_flags=view_flags,
     )
-    towards_count = int(towards.sum())
-    card = f"""---
-license: apache-2.0
-task_categories:
-- robotics
-tags:
-- LeRobot
-- clipft
-- {"clipft-sim" if rearrange else "metaworld"}
-configs:
-- config_name: default
-  data_files: data/*/*.parquet
----
 
-# clipft {"simulated" if rearrange else "MetaWorld"} dataset: {meta.task}
 
-Thresholded (image, y) samples of {source} `{meta.env_id}` for fine-tuning CLIP on motions
-(paper: "CLIP feature-based randomized control using images and text for multiple tasks and
-robots", Algorithm 1). A sample at rollout step k is kept only when |y[k] - y[k-1]| > delta_y,
-with y = -||target - object||.
+def card_tags(meta: DatasetMeta) -> list[str]:
+    """The card's tags beside LeRobot's own: clipft, the scene and the task."""
+    from clipft.tasks import REARRANGE_TASKS
 
-| | |
-|---|---|
-| task | `{meta.task}` (`{meta.env_id}`) |
-| T1 (instruction) | {meta.t1} |
-| T2 (opposite) | {meta.t2} |
-| delta_y | {meta.delta_y} m |
-| camera / image size | {meta.camera} / {meta.describe_images()} |
-| success rule | handle within {meta.success_distance} m of its target along axes {meta.success_axes} |
-| samples / episodes | {total_frames} / {total_episodes} |
-| samples moving towards / away from the goal | {towards_count} / {len(y) - towards_count} |
-| y range | {f"{y.min():.3f} .. {y.max():.3f} m" if len(y) else "-"} |
-| seed | {meta.seed} |
-| clipft version | {meta.clipft_version} |
+    return [*CARD_TAGS, "clipft-sim" if meta.task in REARRANGE_TASKS else "metaworld", meta.task]
 
-![distribution of y](y_histogram.png)
 
-Samples per distance bin and direction (pairs of both orderings exist wherever both counts are non-zero):
+def dataset_card(root: Path, meta: DatasetMeta, total_frames: int, total_episodes: int, samples=None):
+    """The dataset card: LeRobot's own (``create_lerobot_dataset_card``: its template, metadata header and
+    ``meta/info.json``) with clipft's part as its description."""
+    from lerobot.datasets.io_utils import load_info
+    from lerobot.datasets.utils import create_lerobot_dataset_card
 
-| y bin (m) | towards the goal | away from the goal |
-|---|---|---|
-{coverage_rows}
-
-## Load it
-
-```python
-from lerobot.datasets.lerobot_dataset import LeRobotDataset
-dataset = LeRobotDataset("{repo_id_from_root(root)}", root="{root}")
-```
-
-clipft's metadata (texts, threshold, camera, seeds, the resolved collection config) is in
-`meta/clipft.json`.
-
-## Features
-
-| key | meaning |
-|---|---|
-{feature_rows}
-
-Reproduce: `clipft collect --task {meta.task} --samples {meta.samples_target} --threshold {meta.delta_y} --camera {meta.camera} --image-size {meta.image_size} --seed {meta.seed}{view_flags}`
-"""
-    path = root / "README.md"
-    path.write_text(card)
-    return path
+    return create_lerobot_dataset_card(
+        tags=card_tags(meta),
+        dataset_info=load_info(root),
+        license="apache-2.0",
+        dataset_description=dataset_description(root, meta, total_frames, total_episodes, samples),
+    )
 
 
 def summarise(root: Path) -> str:
@@ -122,14 +127,14 @@ def summarise(root: Path) -> str:
 
     meta = DatasetMeta.read(root)
     check_dataset(root)
-    dataset = LeRobotDataset(repo_id_for(meta.task), root=root)
+    dataset = LeRobotDataset(repo_id_for(meta.task), root=root, video_backend=VIDEO_BACKEND)
     samples = load_samples(root, ["y", "y_previous", "success"])
     y = samples["y"].reshape(-1)
     spread = coverage_of(samples)
     towards = spread.towards
     first = dataset[0]
     lines = [
-        f"{root}: LeRobot {dataset.meta.info['codebase_version']} dataset '{dataset.repo_id}'",
+        f"{root}: LeRobot {dataset.meta.info.codebase_version} dataset '{dataset.repo_id}'",
         f"  task {meta.task} ({meta.env_id}); T1 = {meta.t1!r}; T2 = {meta.t2!r}",
         f"  {dataset.num_frames} samples in {dataset.num_episodes} episodes (target M = {meta.samples_target}); delta_y = {meta.delta_y} m",
         f"  y from {y.min():.3f} to {y.max():.3f} m; {towards} samples moved towards the goal, {len(y) - towards} away; "

@@ -4,7 +4,7 @@
 open_clip loads with ``create_model_and_transforms('local-dir:RUN/export')``, and with
 ``hf-hub:ORG/NAME`` once uploaded), plus ``clipft.json`` (tasks, prompts, accuracy), the
 resolved ``config.yaml``, the training metrics and a ``README.md`` model card: the Jinja template
-``clipft/train/model_card.md`` rendered by huggingface_hub's ``ModelCard.from_template``, whose
+``model_cards/checkpoint.md`` rendered by huggingface_hub's ``ModelCard.from_template``, whose
 ``ModelCardData`` writes the Hub metadata header.
 """
 
@@ -17,7 +17,8 @@ from pathlib import Path
 
 from clipft import __version__
 
-MODEL_CARD_TEMPLATE = Path(__file__).resolve().parent / "model_card.md"
+MODEL_CARD_TEMPLATE = Path(__file__).resolve().parents[1] / "model_cards" / "checkpoint.md"
+"""The checkpoint's card template: ``model_cards/checkpoint.md`` at the top of the repository."""
 CARD_TAGS = ["clip", "clipft", "robotics", "metaworld"]
 
 
