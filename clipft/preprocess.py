@@ -43,12 +43,21 @@ def preprocess_images(images: np.ndarray, size: int, crop: list[int] | None = No
     """(K, H, W, 3) uint8 -> (K, 3, size, size) uint8, cropped and resized as the training data was."""
     import numpy as np
     import torch
-    import torch.nn.functional as functional
 
     if crop:
         check_crop(crop, images.shape[1:3])
         images = images[:, crop[1] : crop[3], crop[0] : crop[2]]
-    pixels = torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))
+    return preprocess_pixels(torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))), size)
+
+
+def preprocess_pixels(pixels: torch.Tensor, size: int, crop: list[int] | None = None) -> torch.Tensor:
+    """(K, 3, H, W) uint8 tensor -> (K, 3, size, size) uint8: the same crop and resize as
+    :func:`preprocess_images` (which calls it), for frames that are tensors already (LeRobot batches)."""
+    import torch.nn.functional as functional
+
+    if crop:
+        check_crop(crop, tuple(pixels.shape[-2:]))
+        pixels = pixels[..., crop[1] : crop[3], crop[0] : crop[2]]
     if pixels.shape[-2:] != (size, size):
         pixels = functional.interpolate(pixels, size=(size, size), mode="bicubic", antialias=True)
     return pixels

@@ -25,6 +25,7 @@ LAYERS = {
     "baseline": 4,
     "score": 4,
     "scorers": 4,
+    "rewards": 4,
     "robots": 5,
     "cli": 6,
     "demo": 6,
