@@ -95,8 +95,9 @@ class ClipftScripted(Teleoperator):
 @TeleoperatorConfig.register_subclass("clipft_keyboard_xy")
 @dataclass
 class ClipftKeyboardXYConfig(TeleoperatorConfig):
-    """Arrow keys (or W/A/S/D) move an arm's end effector in x/y: LeRobot 0.4.4's ``keyboard_ee``
-    drops the arrow keys (its listener keeps only keys with a character) and sends unit steps."""
+    """Arrow keys (or W/A/S/D) move an arm's end effector ``step`` metres in x/y per control step:
+    LeRobot's ``keyboard_ee`` sends unit steps (-1, 0, 1) on the arrow keys only, for its own
+    end-effector processors to scale."""
 
     step: float = 0.02
     """Metres per control step while a key is held (the box task's c)."""
