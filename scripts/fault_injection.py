@@ -294,7 +294,7 @@ def plain_lerobot_frames(root: Path) -> int:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     try:
-        return LeRobotDataset(f"clipft/metaworld-{TASK}", root=root).num_frames
+        return LeRobotDataset(f"clipft/metaworld-{TASK}", root=root, video_backend="pyav").num_frames  # no video
     except Exception:
         return -1
 
