@@ -121,14 +121,15 @@ def _metaworld_task(
     axes: tuple[int, ...] = (0, 1, 2),
     reverse: str | None = None,
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    gains: tuple[tuple[str, float | bool], ...] = (),
 ) -> TaskSpec:
     """A MetaWorld v3 task beyond the paper's six, with MetaWorld's own success rule written as a
     distance of the object (obs[4:7]) to ``_target_pos`` along ``axes`` (checked equal to
-    ``info['success']`` on every step of the scripted experts' episodes) and MetaWorld's 500 steps."""
+    ``info['success']`` on every step of the scripted experts' episodes) and MetaWorld's 500 steps;
+    ``gains``: the task's own controller gains (as the paper sets c per robot), where a gain study chose them."""
     task = _paper_task(name, reverse or name, t1, t2, distance, axes, 500)
-    return TaskSpec(
-        **{**task.__dict__, "reverse_expert": task.reverse_expert if reverse else None, "success_offset": offset}
-    )
+    changes = {"reverse_expert": task.reverse_expert if reverse else None, "success_offset": offset}
+    return TaskSpec(**{**task.__dict__, **changes, "controller_defaults": gains})
 
 
 METAWORLD_TASKS: dict[str, TaskSpec] = {
@@ -196,13 +197,32 @@ METAWORLD_TASKS: dict[str, TaskSpec] = {
         _metaworld_task(
             "lever-pull", "pull a lever up", "push a lever down", 0.02616
         ),  # MetaWorld: lever angle within pi/24
-        _metaworld_task("plate-slide", "slide a plate into a net", "slide a plate out of a net", 0.07),
         _metaworld_task(
-            "plate-slide-side", "slide a plate sideways into a net", "slide a plate sideways out of a net", 0.07
+            "plate-slide", "slide a plate into a net", "slide a plate out of a net", 0.07, reverse="plate-slide-back"
         ),
-        _metaworld_task("plate-slide-back", "slide a plate back out of a net", "slide a plate into a net", 0.07),
         _metaworld_task(
-            "plate-slide-back-side", "slide a plate sideways out of a net", "slide a plate sideways into a net", 0.07
+            "plate-slide-side",
+            "slide a plate sideways into a net",
+            "slide a plate sideways out of a net",
+            0.07,
+            reverse="plate-slide-back-side",
+            # the survey's gain study: with the paper's c 0.2 and alpha 1 the Goal oracle reaches the net on
+            # 0.75 of the trials, with c 0.05 and alpha 0.5 on 0.85, where no signal and noise stay <= 0.30
+            gains=(("c", 0.05), ("alpha", 0.5)),
+        ),
+        _metaworld_task(
+            "plate-slide-back",
+            "slide a plate back out of a net",
+            "slide a plate into a net",
+            0.07,
+            reverse="plate-slide",
+        ),
+        _metaworld_task(
+            "plate-slide-back-side",
+            "slide a plate sideways out of a net",
+            "slide a plate sideways into a net",
+            0.07,
+            reverse="plate-slide-side",
         ),
         _metaworld_task("push", "push a puck to a goal", "push a puck away from a goal", 0.05),
         _metaworld_task("push-back", "push a puck back to a goal", "push a puck away from a goal", 0.07),

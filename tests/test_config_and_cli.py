@@ -196,9 +196,11 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
     assert [path.name for path in suites] == [
         "box-ceiling.yaml",
         "demo.yaml",
+        "direction.yaml",
         "paper-sim.yaml",
         "ppo-clip-reward.yaml",
         "rearrange-sim.yaml",
+        "survey.yaml",
         "table4.yaml",
         "tiny-finetune.yaml",
         "tiny-graded.yaml",
