@@ -126,7 +126,9 @@ def _metaworld_task(
     """A MetaWorld v3 task beyond the paper's six, with MetaWorld's own success rule written as a
     distance of the object (obs[4:7]) to ``_target_pos`` along ``axes`` (checked equal to
     ``info['success']`` on every step of the scripted experts' episodes) and MetaWorld's 500 steps;
-    ``gains``: the task's own controller gains (as the paper sets c per robot), where a gain study chose them."""
+    ``reverse``: the task whose expert moves the object back (its away phase in collection; checked to give
+    both directions in plate-slide-side's data), else noisy random exploration; ``gains``: the task's own
+    controller gains (as the paper sets c per robot), where a gain study chose them."""
     task = _paper_task(name, reverse or name, t1, t2, distance, axes, 500)
     changes = {"reverse_expert": task.reverse_expert if reverse else None, "success_offset": offset}
     return TaskSpec(**{**task.__dict__, **changes, "controller_defaults": gains})
@@ -163,7 +165,6 @@ METAWORLD_TASKS: dict[str, TaskSpec] = {
             "unlock a door by turning its lock up",
             0.02,
             (2,),
-            "door-unlock",
         ),
         _metaworld_task(
             "door-unlock",
@@ -171,14 +172,12 @@ METAWORLD_TASKS: dict[str, TaskSpec] = {
             "lock a door by turning its lock down",
             0.02,
             (0,),
-            "door-lock",
         ),
         _metaworld_task(
             "faucet-open",
             "open a faucet by turning its handle",
             "close a faucet by turning its handle",
             0.07,
-            reverse="faucet-close",
             offset=(-0.04, 0.0, 0.03),
         ),
         _metaworld_task(
@@ -186,36 +185,30 @@ METAWORLD_TASKS: dict[str, TaskSpec] = {
             "close a faucet by turning its handle",
             "open a faucet by turning its handle",
             0.07,
-            reverse="faucet-open",
         ),
         _metaworld_task("hand-insert", "push a puck into a hole", "push a puck away from a hole", 0.05),
-        _metaworld_task("handle-press", "press a handle down", "pull a handle up", 0.02, (2,), "handle-pull"),
+        _metaworld_task("handle-press", "press a handle down", "pull a handle up", 0.02, (2,)),
         _metaworld_task(
             "handle-press-side", "press a handle down from the side", "pull a handle up from the side", 0.02, (2,)
         ),
-        _metaworld_task("handle-pull", "pull a handle up", "press a handle down", 0.05, (2,), "handle-press"),
+        _metaworld_task("handle-pull", "pull a handle up", "press a handle down", 0.05, (2,)),
         _metaworld_task(
             "lever-pull", "pull a lever up", "push a lever down", 0.02616
         ),  # MetaWorld: lever angle within pi/24
-        _metaworld_task(
-            "plate-slide", "slide a plate into a net", "slide a plate out of a net", 0.07, reverse="plate-slide-back"
-        ),
+        _metaworld_task("plate-slide", "slide a plate into a net", "slide a plate out of a net", 0.07),
         _metaworld_task(
             "plate-slide-side",
             "slide a plate sideways into a net",
             "slide a plate sideways out of a net",
             0.07,
             reverse="plate-slide-back-side",
-            # the survey's gain study: with the paper's c 0.2 and alpha 1 the Goal oracle reaches the net on
-            # 0.75 of the trials, with c 0.05 and alpha 0.5 on 0.85, where no signal and noise stay <= 0.30
-            gains=(("c", 0.05), ("alpha", 0.5)),
+            gains=(("c", 0.05), ("alpha", 0.5)),  # the survey's gain study (docs/results.md)
         ),
         _metaworld_task(
             "plate-slide-back",
             "slide a plate back out of a net",
             "slide a plate into a net",
             0.07,
-            reverse="plate-slide",
         ),
         _metaworld_task(
             "plate-slide-back-side",
