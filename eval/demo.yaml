@@ -1,6 +1,6 @@
 # Run: clipft eval eval/demo.yaml --resume   (part of `clipft demo` / `make demo`)
 # The demo's tiny model driving the paper's controller (no gate, no follow) beside the Goal oracle,
-# the signal-free controller and the model's signal with a random sign (its size kept), 10
+# the signal-free controller, the model's signal with a random sign (its size kept) and noise of 1e-4, 10
 # drawer-open trials on MT1 seed 0 (held out from every dataset);
 # text accuracy A on the held-out frames and the move signal measure on held-out controller moves.
 tasks: drawer-open
@@ -31,6 +31,10 @@ scorers:
   model:
     architecture: clipft-tiny-p16-112
     pretrained: local-dir:outputs/demo/run/export
+# the model-free control: Gaussian noise of a set size in place of a signal
+- name: noise 1e-4
+  kind: noise
+  sigma: 1.0e-4
 text_accuracy_datasets:
 - outputs/demo/heldout/drawer-open
 text_accuracy_pairs: 2000

@@ -3,7 +3,8 @@
 # groups of 8 (the paper's loss on every pair inside a group) and tie pairs, 32 moves of the arm
 # alone per step from the controller's own moves, whose R1 - R2 is driven to 0 (loss + 100 x
 # mean((R1 - R2)^2)), so that the paper's controller is not misled far from the handle. Held-out A
-# and the move signal measure are logged in metrics.jsonl (docs/signal.md).
+# and the move signal measure are logged in metrics.jsonl (docs/signal.md). One torch thread: the run is then
+# bit-reproducible (two runs wrote the same weights), so two demos print the same tables.
 output: outputs/demo/run
 model:
   architecture: clipft-tiny-p16-112
@@ -30,4 +31,4 @@ warmup_steps: 25
 eval_every: 50
 checkpoint_every: 50
 seed: 0
-threads: 2
+threads: 1

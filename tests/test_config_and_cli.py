@@ -224,8 +224,8 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match="i/N"):
         _parse_config(EvalConfig, [str(REPO / "eval" / "paper-sim.yaml"), "--shard=2/2"]).validate()
     demo = _parse_config(EvalConfig, [str(REPO / "eval" / "demo.yaml")])
-    assert [scorer.kind for scorer in demo.scorers] == ["goal", "none", "clip", "clip"]
-    assert [scorer.random_sign for scorer in demo.scorers[2:]] == [None, True]  # the model, then its ablation
+    assert [scorer.kind for scorer in demo.scorers] == ["goal", "none", "clip", "clip", "noise"]
+    assert [scorer.random_sign for scorer in demo.scorers[2:4]] == [None, True]  # the model, then its ablation
 
 
 def test_demo_stages_are_valid_commands():
@@ -248,6 +248,7 @@ def test_demo_stages_are_valid_commands():
     train = _parse_config(TrainConfig, [f"{folders['recipes']}/demo.yaml"])
     assert train.data.datasets == ["outputs/demo/drawer-open"]
     assert train.data.move_datasets == ["outputs/demo/moves/drawer-open"] and train.data.tie_pairs > 0
+    assert train.threads == 1, "one torch thread: two demos train the same weights and print the same tables"
 
 
 def test_every_subcommand_but_baseline_has_a_help_with_usage_and_an_example(capsys):
