@@ -86,6 +86,10 @@ class FrustumCull:
         self.group[hidden] = HIDDEN_GEOM_GROUP
         return len(hidden)
 
+    def restore(self) -> None:
+        """Give the model back the geom groups it had (before a cull of another frustum is set up)."""
+        self.group[:] = self.groups
+
 
 def is_fixed_camera(model, camera: str) -> bool:
     """Whether the named camera is fixed in the world (its frustum is the same every frame)."""

@@ -12,8 +12,10 @@ the same in every frame of a fixed camera when no shadows or reflections are dra
 is fixed. So each scene's fixed part is drawn once, its colour and depth kept, and each frame draws
 only the moving geoms and takes, pixel by pixel, whichever of the two is nearer: the image of the
 whole scene (tested), with about two fifths fewer geoms to draw. The fixed part is drawn again whenever one
-of its geoms has moved (a reset places the fixtures). Scenes with a transparent geom, which blends
-with what lies behind it, are drawn whole.
+of its geoms has moved (a reset places the fixtures) or the scene's perturbation was drawn anew (its
+camera, lights, colours and distractors hold still through a trial, and the distractors belong to the
+fixed part: still bit for bit the whole perturbed scene, tested). Scenes with a transparent geom, which
+blends with what lies behind it, are drawn whole.
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ class LockstepRenderer:
         self._background_pixels = self._background.reshape(height, width * 3).view("V3")
         self._background_depth = np.full((height, width), np.inf, dtype=np.float32)  # inf: no fixed part
         self._background_poses: list[np.ndarray | None] = [None] * len(scenes)  # its geoms' poses when drawn
+        self._background_appearance: list = [None] * len(scenes)  # the scene's perturbation when drawn
         self._composite: np.ndarray | None = None  # per scene: drawn in parts; decided on the first frame
         self._whole = mujoco.MjrRect(0, 0, width, height)
         self._rects = [
@@ -105,8 +108,11 @@ class LockstepRenderer:
         return np.concatenate([data.geom_xpos[fixed].ravel(), data.geom_xmat[fixed].ravel()])
 
     def _background_moved(self, row: int) -> bool:
-        """Whether a fixed geom of scene ``row`` has moved since its fixed part was drawn."""
+        """Whether a fixed geom of scene ``row`` has moved, or its perturbation was drawn anew, since its
+        fixed part was drawn."""
         kept = self._background_poses[row]
+        if self._background_appearance[row] is not getattr(self.scenes[row], "appearance", None):
+            return True
         return kept is None or not np.array_equal(kept, self._fixed_poses(row))
 
     def _draw_backgrounds(self, rows: list[int]) -> None:
@@ -114,6 +120,7 @@ class LockstepRenderer:
         for row in rows:
             self.draw(row, self.scenes[row].updated_scene("fixed"))
             self._background_poses[row] = self._fixed_poses(row)
+            self._background_appearance[row] = getattr(self.scenes[row], "appearance", None)
         self._mujoco.mjr_readPixels(self._buffer, self._depth, self._whole, self._context)
         for row in rows:
             tile = self._tile(row)

@@ -15,6 +15,7 @@ from functools import lru_cache
 import numpy as np
 
 from clipft.sim.frustum import HIDDEN_GEOM_GROUP, FrustumCull, is_fixed_camera, narrow_frustum
+from clipft.sim.perturb import PerturbationConfig, SceneLayout, TrialPerturbation
 from clipft.tasks import TaskSpec
 
 CAMERAS = ("corner4", "corner", "corner2", "corner3", "topview", "behindGripper", "gripperPOV")
@@ -77,6 +78,14 @@ class Observation:
     def y(self) -> float:
         """The paper's label y = -||r_o - x_o||: minus the 3D handle-to-target distance."""
         return -float(np.linalg.norm(self.target_position - self.object_position))
+
+
+METAWORLD_SURFACES = {"table": ((), ("tablelink",)), "floor": (("floor",), ()), "walls": ((), ("RetainingWall",))}
+"""The surfaces of MetaWorld's Sawyer scenes whose colour a perturbation changes: (geom names, body names)."""
+WORKSPACE_MARGIN = 0.08
+"""Distractors keep this far (m) from the robot's, object's, goal's and fixtures' positions at reset."""
+WORKSPACE_HEIGHT = 0.35
+"""The workspace box a distractor must not hide reaches at least this high (m) above the table."""
 
 
 FAST_MESH_CELL = 0.004
@@ -207,6 +216,19 @@ class SceneOnly:
             self._option.sitegroup[:] = groups
 
 
+def _subtree(model, root: str) -> np.ndarray:
+    """A mask over the model's bodies: ``root`` and every body below it (none when it is missing)."""
+    mujoco = load_simulator()
+    inside = np.zeros(model.nbody, dtype=bool)
+    first = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, root)
+    if first < 0:
+        return inside
+    inside[first] = True
+    for body in range(first + 1, model.nbody):  # MuJoCo orders bodies so that parents come first
+        inside[body] = inside[model.body_parentid[body]]
+    return inside
+
+
 def world_fixed_geoms(model) -> np.ndarray:
     """Which geoms (a mask over the model's) are on bodies welded to the world (no joint or mocap
     body above them): they move only when a reset moves their body (MetaWorld places its fixtures so)."""
@@ -283,14 +305,21 @@ class MetaWorldScene:
         max_steps: int | None = None,
         view: ImageView | None = None,
         mesh_cell: float = 0.0,
+        perturbation: PerturbationConfig | None = None,
     ):
         """``view``: render only a model's view of the ``image_size`` camera image (its crop, at
         its input size); None: the whole camera image, as collected. ``mesh_cell`` > 0: render
-        meshes simplified to that grid (metres, ``simplified_meshes``); 0: as MetaWorld has them."""
+        meshes simplified to that grid (metres, ``simplified_meshes``); 0: as MetaWorld has them.
+        ``perturbation``: what each trial's ``perturb(seed)`` changes in the images (None or all off:
+        nothing); image corruptions need the whole camera image (no view)."""
         if view is not None and view.camera_size != image_size:
             raise ValueError(f"view of a {view.camera_size}-px camera image, but the camera renders {image_size} px")
         if camera not in CAMERAS:
             raise ValueError(f"unknown camera {camera!r}; MetaWorld cameras: {', '.join(CAMERAS)}")
+        if perturbation is not None and perturbation.corrupts_images and view is not None:
+            raise ValueError(
+                "image corruptions (noise, blur, jpeg) apply to the whole camera image, not a model's view"
+            )
         mujoco = load_simulator()
 
         self.task = task
@@ -326,9 +355,14 @@ class MetaWorldScene:
         self._flip = camera in FLIPPED_CAMERAS
         self._box = view.box(self._flip) if view is not None else None
         self._fixed_camera = is_fixed_camera(model, camera)
+        self.perturbation = perturbation if perturbation is not None and perturbation.active else None
+        self.appearance: TrialPerturbation | None = None
+        """This trial's drawn perturbation (``perturb``); None: the scene as MetaWorld draws it."""
 
     def reset(self, variation: Variation) -> Observation:
-        """Reset into a task variation and return the first (fresh) observation."""
+        """Reset into a task variation and return the first (fresh) observation. A perturbed scene
+        then needs the trial's ``perturb(seed)`` before it renders."""
+        self.appearance = None
         benchmark = _benchmark(self.task.env_id, variation.seed)
         self.env.set_task(benchmark.train_tasks[variation.index])
         self.env.reset()
@@ -337,6 +371,70 @@ class MetaWorldScene:
         self._mujoco.mj_forward(self.env.model, self.env.data)
         raw = self.env._get_obs()
         return Observation.from_env(self.env, raw)
+
+    def perturb(self, seed) -> TrialPerturbation | None:
+        """Draw this trial's perturbation from ``seed`` (its seed sequence) for the scene as it was reset
+        (the distractors keep off its robot, object, goal and fixtures); None when none is configured."""
+        from clipft.sim.perturb import sample_perturbation
+
+        if self.perturbation is None:
+            return None
+        self.appearance = sample_perturbation(self.perturbation, seed, self.perturbation_layout())
+        if self._cull is not None:  # a view's frustum is the camera's: read it again from the moved camera
+            self._cull.restore()
+            self._cull = None
+        return self.appearance
+
+    def perturbation_layout(self) -> SceneLayout:
+        """The camera, surfaces, table and workspace of the scene in its current state (``perturb``)."""
+        from clipft.sim.perturb import camera_frame, named_geoms, workspace_points
+
+        model, data, env = self.env.model, self.env.data, self.env
+        surfaces = {name: named_geoms(model, *names) for name, names in METAWORLD_SURFACES.items()}
+        table = surfaces["table"]
+        boxes = [
+            geom
+            for geom in table
+            if model.geom_type[geom] == self._mujoco.mjtGeom.mjGEOM_BOX and model.geom_group[geom] < 3
+        ]
+        top_geom = max(boxes, key=lambda geom: data.geom_xpos[geom][2] + model.geom_size[geom][2])
+        centre, half = data.geom_xpos[top_geom], model.geom_size[top_geom]
+        top = float(centre[2] + half[2])
+        inset = 0.03  # inside the retaining walls
+        robot = _subtree(model, "base")
+        background = np.zeros(model.ngeom, dtype=bool)
+        for ids in surfaces.values():
+            background[ids] = True
+        fixtures = np.flatnonzero(
+            ~robot[model.geom_bodyid] & ~background & (model.geom_group < 3) & (model.geom_rgba[:, 3] > 0)
+        )
+        fixtures = fixtures[data.geom_xpos[fixtures][:, 2] > top - 0.05]
+        radius = model.geom_rbound[fixtures][:, None]
+        raw = env._get_obs()
+        task_points = [
+            raw[0:3],
+            raw[4:7],
+            np.asarray(env._target_pos, dtype=np.float64),
+            *(data.geom_xpos[fixtures] - radius),
+            *(data.geom_xpos[fixtures] + radius),
+        ]
+        arm = data.xpos[robot & (data.xpos[:, 2] > top - 0.05)]  # the arm's links above the table
+        pieces = [np.array([*arm, raw[0:3]]), np.array(task_points)]
+        position, axes, tan_half = camera_frame(model, data, self.camera)
+        return SceneLayout(
+            camera_position=position,
+            camera_axes=axes,
+            tan_half_fovy=tan_half,
+            surfaces=surfaces,
+            table=(
+                float(centre[0] - half[0] + inset),
+                float(centre[0] + half[0] - inset),
+                float(centre[1] - half[1] + inset),
+                float(centre[1] + half[1] - inset),
+                top,
+            ),
+            workspace=tuple(workspace_points(piece, WORKSPACE_MARGIN, top, top + WORKSPACE_HEIGHT) for piece in pieces),
+        )
 
     def step(self, action: np.ndarray, substeps: int = 1, evaluate: bool = True) -> tuple[Observation, dict | None]:
         """Apply one action (xyz mocap delta in [-1, 1] x 0.01 m, gripper effort) for ``substeps``
@@ -425,6 +523,8 @@ class MetaWorldScene:
         image = self._renderer.render()
         if self._flip:
             image = image[::-1, ::-1]
+        if self.appearance is not None and self.appearance.config.corrupts_images:
+            image = self.appearance.corrupt(image)
         if out is None:
             return np.ascontiguousarray(image)
         out[...] = image
@@ -477,6 +577,8 @@ class MetaWorldScene:
     def _prepare_scene(self, renderer, part: str = "all") -> None:
         """Update ``renderer``'s scene (a ``mujoco.Renderer`` or ``SceneOnly``) to the current state:
         geoms outside a view culled, the frustum narrowed to it; ``part``: as ``updated_scene``."""
+        if self.perturbation is not None and self.appearance is None:
+            raise RuntimeError("a perturbed scene renders only after perturb(seed), once per reset")
         if self._cull is None and self._box is not None and self._fixed_camera:
             self._update_scene(renderer)  # the view's frustum, read once: the camera does not move
             self._cull = FrustumCull(renderer.model, renderer.scene)
@@ -487,14 +589,17 @@ class MetaWorldScene:
                 raise ValueError("only a view of a fixed camera draws its parts; this scene draws all of it")
             fixed = self.fixed_geoms
             renderer.model.geom_group[fixed if part == "moving" else ~fixed] = HIDDEN_GEOM_GROUP
-        self._update_scene(renderer, sites=part != "fixed")
+        self._update_scene(renderer, sites=part != "fixed", distractors=part != "moving")
 
-    def _update_scene(self, renderer, sites: bool = True) -> None:
-        """MuJoCo's scene of the current state from this camera, narrowed to the view if there is one."""
+    def _update_scene(self, renderer, sites: bool = True, distractors: bool = True) -> None:
+        """MuJoCo's scene of the current state from this camera, perturbed (``appearance``: the
+        distractors, which stand still, only with ``distractors``), narrowed to the view if there is one."""
         if sites:
             renderer.update_scene(self.env.data, camera=self.camera)
         else:
             renderer.update_scene(self.env.data, camera=self.camera, sites=False)
+        if self.appearance is not None:
+            self.appearance.apply(renderer.scene, distractors=distractors)
         if self._box is not None:
             narrow_frustum(renderer.scene, self._box)
 

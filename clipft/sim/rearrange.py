@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clipft.sim.metaworld_scene import Observation, Variation, fast_renderer, load_simulator
+from clipft.sim.perturb import PerturbationConfig, SceneLayout, TrialPerturbation
 from clipft.tasks import TaskSpec
 
 CAMERAS = ("corner4", "topview")
@@ -57,6 +58,18 @@ COMMAND_LIMITS = {
 CONTROL_STEP_S = {"chair-rearrangement": 0.2, "box-rearrangement": 1.0}
 """Seconds per control step (paper section 5.2)."""
 
+SURFACES = {
+    "chair-rearrangement": {"floor": ("floor",), "walls": ("wall_back", "wall_side")},
+    "box-rearrangement": {"table": ("table",)},
+}
+"""The geoms whose colour a perturbation changes (the chair's table is its goal, not a surface)."""
+DISTRACTOR_AREA = {
+    "chair-rearrangement": ((-3.4, 3.4, -3.4, 3.4, 0.0), 0.5, 1.0, 5.0),
+    "box-rearrangement": ((-0.43, 0.43, -0.13, 0.53, 0.0), 0.02, 0.2, 0.5),
+}
+"""Per scene: where distractors may stand (x0, x1, y0, y1, z), the workspace's margin and height (m), and
+the distractors' size (x the level's: the chair's room is seen from 5 m, the box's 5-cm cubes from 0.5 m)."""
+
 _CHAIR_XML = """
 <mujoco model="chair-rearrangement">
   <visual><global offwidth="640" offheight="640"/><quality offsamples="0"/></visual>
@@ -68,8 +81,8 @@ _CHAIR_XML = """
     <light pos="0 0 4" dir="0 0 -1" diffuse="0.8 0.8 0.8"/>
     <light pos="2 -2 3" dir="-0.5 0.5 -0.7" diffuse="0.4 0.4 0.4"/>
     <geom name="floor" type="plane" size="3.5 3.5 0.1" material="floor"/>
-    <geom type="box" pos="0 3.5 0.5" size="3.5 0.02 0.5" rgba="0.85 0.85 0.88 1"/>
-    <geom type="box" pos="-3.5 0 0.5" size="0.02 3.5 0.5" rgba="0.88 0.86 0.84 1"/>
+    <geom name="wall_back" type="box" pos="0 3.5 0.5" size="3.5 0.02 0.5" rgba="0.85 0.85 0.88 1"/>
+    <geom name="wall_side" type="box" pos="-3.5 0 0.5" size="0.02 3.5 0.5" rgba="0.88 0.86 0.84 1"/>
     <body name="table" pos="0 0 0">
       <geom type="box" pos="0 0 0.72" size="0.6 0.4 0.02" rgba="0.55 0.35 0.2 1"/>
       <geom type="box" pos="0.56 0.36 0.35" size="0.03 0.03 0.35" rgba="0.45 0.28 0.15 1"/>
@@ -238,8 +251,10 @@ class RearrangeScene:
         image_size: int = 224,
         max_steps: int | None = None,
         markers: bool = False,
+        perturbation: PerturbationConfig | None = None,
     ):
-        """``markers``: the box scene with ArUco markers (the fiducial position source's test bench)."""
+        """``markers``: the box scene with ArUco markers (the fiducial position source's test bench).
+        ``perturbation``: what each trial's ``perturb(seed)`` changes in the images (None or all off: nothing)."""
         if task.name not in COMMAND_LIMITS:
             raise ValueError(f"{task.name!r} is not a rearrangement task; known: {', '.join(COMMAND_LIMITS)}")
         if camera not in CAMERAS:
@@ -265,6 +280,10 @@ class RearrangeScene:
         self._renderer = None
         self._state: _State | None = None
         self.steps_taken = 0
+        self.markers = markers
+        self.perturbation = perturbation if perturbation is not None and perturbation.active else None
+        self.appearance: TrialPerturbation | None = None
+        """This trial's drawn perturbation (``perturb``); None: the scene as written."""
 
     # -- variations -------------------------------------------------------------------------
     def _draw(self, variation: Variation) -> _State:
@@ -291,12 +310,51 @@ class RearrangeScene:
 
     # -- the scene interface ---------------------------------------------------------------
     def reset(self, variation: Variation) -> Observation:
+        """Reset into a variation; a perturbed scene then needs the trial's ``perturb(seed)`` before it renders."""
+        self.appearance = None
         self._state = self._draw(variation)
         self.steps_taken = 0
         if self._yellow_mocap is not None:
             self.data.mocap_pos[self._yellow_mocap] = self._state.obstacle
         self._sync()
         return self._observation()
+
+    def perturb(self, seed) -> TrialPerturbation | None:
+        """Draw this trial's perturbation from ``seed`` for the scene as it was reset (None when none is configured)."""
+        from clipft.sim.perturb import sample_perturbation
+
+        if self.perturbation is None:
+            return None
+        self.appearance = sample_perturbation(self.perturbation, seed, self.perturbation_layout())
+        return self.appearance
+
+    def perturbation_layout(self) -> SceneLayout:
+        """The camera, surfaces, free floor or table and the workspace of the scene as it is (``perturb``):
+        the robot and object from their start, the goal and the obstacle (the table's top, the yellow box,
+        the arm's base and the reach of the box's arm, the reference markers)."""
+        from clipft.sim.perturb import camera_frame, named_geoms, workspace_points
+
+        area, margin, height, scale = DISTRACTOR_AREA[self.task.name]
+        state = self._state
+        if self.chair:
+            half = np.array(TABLE_HALF)
+            corners = [np.array([x, y, 0.74]) for x in (-half[0], half[0]) for y in (-half[1], half[1])]
+            points = [state.position, self.data.mocap_pos[self._robot_mocap], state.goal, *corners]
+        else:
+            (x0, x1), (y0, y1) = BOX_WORKSPACE
+            reach = [np.array([x, y, 2 * BOX_HALF]) for x in (x0, x1) for y in (y0, y1)]
+            markers = [np.array([x, y, 0.0]) for x, y in REFERENCE_MARKERS.values()] if self.markers else []
+            points = [state.position, state.goal, state.obstacle, np.zeros(3), *reach, *markers]
+        position, axes, tan_half = camera_frame(self.model, self.data, self.camera)
+        return SceneLayout(
+            camera_position=position,
+            camera_axes=axes,
+            tan_half_fovy=tan_half,
+            surfaces={name: named_geoms(self.model, names) for name, names in SURFACES[self.task.name].items()},
+            table=area,
+            workspace=(workspace_points(np.array(points), margin, area[4], area[4] + height),),
+            object_scale=scale,
+        )
 
     @property
     def goal(self) -> np.ndarray:
@@ -397,9 +455,17 @@ class RearrangeScene:
             self._renderer = fast_renderer(self.model, self.image_size)
 
     def render(self) -> np.ndarray:
+        """The camera image as uint8 (H, W, 3), perturbed as this trial draws it (``perturb``)."""
+        if self.perturbation is not None and self.appearance is None:
+            raise RuntimeError("a perturbed scene renders only after perturb(seed), once per reset")
         self.open_renderer()
         self._renderer.update_scene(self.data, camera=self.camera)
-        return np.ascontiguousarray(self._renderer.render())
+        if self.appearance is not None:
+            self.appearance.apply(self._renderer.scene)
+        image = np.ascontiguousarray(self._renderer.render())
+        if self.appearance is not None and self.appearance.config.corrupts_images:
+            image = self.appearance.corrupt(image)
+        return image
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -12,9 +12,11 @@ def make_scene(
     max_steps: int | None = None,
     view=None,
     mesh_cell: float = 0.0,
+    perturbation=None,
 ):
     """A scene with the shared interface: reset(variation), step(action, substeps), render(),
-    success_distance(observation), controller_action(command), open_renderer(), close().
+    success_distance(observation), controller_action(command), open_renderer(), close(), and
+    perturb(seed) after each reset when it has a ``perturbation`` (a ``PerturbationConfig``).
 
     ``view`` (an ``ImageView``) and ``mesh_cell``: render only a model's view of the camera image,
     with simplified meshes (MetaWorld scenes; see ``supports_view``)."""
@@ -23,13 +25,21 @@ def make_scene(
             raise ValueError(f"task {task.name!r}: the rearrangement scenes render the whole camera image only")
         from clipft.sim.rearrange import RearrangeScene
 
-        return RearrangeScene(task, camera=camera, image_size=image_size, max_steps=max_steps)
+        return RearrangeScene(
+            task, camera=camera, image_size=image_size, max_steps=max_steps, perturbation=perturbation
+        )
     if task.simulator != "metaworld":
         raise ValueError(f"task {task.name!r}: unknown simulator {task.simulator!r} (metaworld, rearrange)")
     from clipft.sim.metaworld_scene import MetaWorldScene
 
     return MetaWorldScene(
-        task, camera=camera, image_size=image_size, max_steps=max_steps, view=view, mesh_cell=mesh_cell
+        task,
+        camera=camera,
+        image_size=image_size,
+        max_steps=max_steps,
+        view=view,
+        mesh_cell=mesh_cell,
+        perturbation=perturbation,
     )
 
 
