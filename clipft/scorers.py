@@ -17,6 +17,7 @@ from clipft.control.closed_loop import GoalScorer, NoiseScorer, NullScorer
 from clipft.control.controller import ControllerConfig
 from clipft.errors import ConfigError
 from clipft.models import ModelConfig
+from clipft.sim.perturb import PerturbationConfig
 from clipft.tasks import TaskSpec
 
 COLUMN_CONTROLLER_FIELDS = ("c", "alpha", "random_sign", "signal_radius", "sign_steps")
@@ -67,6 +68,9 @@ class ScorerConfig:
     deterministic: bool = True
     """For kind ppo: act with the policy's mean (sb3's evaluation default); false samples its Gaussian,
     as in training, from each trial's own generator."""
+    perturbation: PerturbationConfig | None = None
+    """For kind clip: this column's perturbation of the images, replacing the suite's (None: the suite's), so
+    one suite holds a robustness table; a trial draws the same perturbation in every column that has it."""
 
     def task_names(self) -> list[str]:
         """The task names of ``tasks`` (empty: every task of the suite)."""
@@ -96,6 +100,13 @@ class ScorerConfig:
             raise ConfigError(f"scorer {self.name!r}: sigma is for kind noise columns, not kind {self.kind}")
         if self.goal_signal is not None and self.kind != "goal":
             raise ConfigError(f"scorer {self.name!r}: goal_signal is for kind goal columns, not kind {self.kind}")
+        if self.perturbation is not None:
+            if self.kind != "clip":
+                raise ConfigError(
+                    f"scorer {self.name!r}: perturbation is for kind clip columns (kind {self.kind} takes no images); "
+                    "the suite's perturbation applies to every column"
+                )
+            self.perturbation.validate(f"scorer {self.name!r}: perturbation")
         for model in self.models():
             model.validate()
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clipft.sim.metaworld_scene import FAST_MESH_CELL, ImageView, Variation
+from clipft.sim.perturb import PerturbationConfig
 from clipft.sim.scenes import make_scene, supports_view
 from clipft.tasks import TaskSpec
 
@@ -60,9 +61,13 @@ def model_view(scorer, camera_size: int) -> ImageView | None:
     return ImageView(camera_size=camera_size, crop=crop, size=scorer.image_size)
 
 
-def fast_render_options(fast: bool, scorer, camera_size: int) -> dict:
+def fast_render_options(fast: bool, scorer, camera_size: int, perturbation: PerturbationConfig | None = None) -> dict:
     """``SimWorld`` options of the fast path for a scorer (``EvalConfig.fast_render``): its model's
-    view with simplified meshes; none when ``fast`` is off or the model sees the whole camera image."""
+    view with simplified meshes; none when ``fast`` is off, the model sees the whole camera image, or
+    ``perturbation`` corrupts the images (noise, blur and JPEG act on the whole camera image, as a
+    real camera's: such a column takes the reference path)."""
+    if perturbation is not None and perturbation.corrupts_images:
+        return {}
     view = model_view(scorer, camera_size) if fast else None
     return {} if view is None else {"view": view, "mesh_cell": FAST_MESH_CELL}
 
@@ -81,6 +86,8 @@ class SimWorld:
         substeps: int = 1,
         view: ImageView | None = None,
         mesh_cell: float = 0.0,
+        perturbation: PerturbationConfig | None = None,
+        perturbation_seeds: list | None = None,
     ):
         """``steps``: control steps per episode (default the task's); ``substeps``: MetaWorld steps
         per control step, the command held over them (8: the paper's 0.1 s control step).
@@ -89,9 +96,19 @@ class SimWorld:
         model sees, its crop of the ``image_size`` camera image straight at its input size; the
         observations say so (``image_view``). ``mesh_cell`` > 0 (the fast path: ``FAST_MESH_CELL``):
         render simplified meshes (``simplified_meshes``). Tasks whose scenes cannot
-        (``supports_view``) render the whole camera image with MetaWorld's meshes, as without them."""
+        (``supports_view``) render the whole camera image with MetaWorld's meshes, as without them.
+
+        ``perturbation`` with one seed sequence per trial (``perturbation_seeds``): each reset draws
+        trial k's perturbation from seed k (``clipft.sim.perturb``), so a trial looks the same whatever
+        its batch or column. A view renders the perturbed scene exactly as the whole image does (the
+        lockstep renderer keeps each trial's fixed part with its perturbation); image corruptions need
+        the whole camera image and refuse a view (``fast_render_options`` leaves it out)."""
         if substeps < 1:
             raise ValueError(f"substeps must be >= 1, got {substeps}")
+        self.perturbation = perturbation if perturbation is not None and perturbation.active else None
+        if self.perturbation is not None and len(perturbation_seeds or ()) != trials:
+            raise ValueError(f"a perturbed world needs one perturbation seed per trial ({trials})")
+        self.perturbation_seeds = list(perturbation_seeds or ()) if self.perturbation is not None else []
         self.task = task
         self.render = render
         self.substeps = substeps
@@ -107,6 +124,7 @@ class SimWorld:
                 max_steps=(steps or task.episode_steps) * substeps,
                 view=self.view,
                 mesh_cell=self.mesh_cell,
+                perturbation=self.perturbation,
             )
             for _ in range(trials)
         ]
@@ -124,10 +142,17 @@ class SimWorld:
     def reset(self, variations: list[Variation]) -> WorldObservation:
         for number, (scene, variation) in enumerate(zip(self.scenes, variations, strict=True)):
             self._observations[number] = scene.reset(variation)
+            if self.perturbation is not None:
+                scene.perturb(self.perturbation_seeds[number])
         self._success[:] = False
         self._retired[:] = False
         self._images = self._last_images = None
         return self.observe()
+
+    def perturbations(self) -> list[dict | None]:
+        """What each trial's perturbation drew (``TrialPerturbation.summary``), for its record; None
+        for a trial of an unperturbed world."""
+        return [scene.appearance.summary() if scene.appearance is not None else None for scene in self.scenes]
 
     def retire(self, rows: np.ndarray) -> None:
         """Stop stepping and rendering the trials of ``rows`` ((K,) bool) until the next reset: a

@@ -9,6 +9,7 @@ from clipft.collect.config import Camera, parse_shard
 from clipft.control.controller import ControllerConfig
 from clipft.errors import ConfigError
 from clipft.scorers import ScorerConfig
+from clipft.sim.perturb import PerturbationConfig
 from clipft.tasks import resolve_tasks
 
 
@@ -44,7 +45,12 @@ class EvalConfig:
     """Render each CLIP column's images as its model sees them, its crop straight at its input size
     with simplified meshes (``clipft.control.sim_world.model_view``: about 1.6x the control steps
     of the tiny model; MetaWorld tasks). Off: the whole ``image_size`` camera image, cropped and
-    resized, as the training data was made (the reference path)."""
+    resized, as the training data was made (the reference path). A column whose perturbation
+    corrupts images (noise, blur, jpeg) takes the reference path: they act on the whole camera image."""
+    perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
+    """What the camera sees, perturbed per trial (camera pose, light, colours, distractors, noise, blur,
+    jpeg; off, low, middle or high), seeded by seed, task and trial: every column of a trial sees the same.
+    A clip column's own perturbation replaces it. All off: the images as they are."""
     stop_at_success: bool = False
     """Retire each trial at its first success (no more physics, rendering or encoding for it) and end
     a lockstep batch once all have succeeded (clipft's, for speed: the any-step figures and
@@ -117,11 +123,27 @@ class EvalConfig:
             raise ConfigError(f"workers must be >= 0 (0: one per core), got {self.workers}")
         if self.gif_every < 1:
             raise ConfigError(f"gif_every must be >= 1, got {self.gif_every}")
+        self.perturbation.validate()
         self.shard_index_and_count()
         self.controller.validate()
 
     def shard_index_and_count(self) -> tuple[int, int]:
         return parse_shard(self.shard)
+
+    def column_perturbation(self, scorer: ScorerConfig) -> PerturbationConfig:
+        """The perturbation a column's trials get: its own, else the suite's."""
+        return scorer.perturbation if scorer.perturbation is not None else self.perturbation
+
+    def reference_path_columns(self) -> list[str]:
+        """The CLIP columns that ``fast_render`` leaves on the reference path: their perturbation
+        corrupts the images, which a real camera does to the whole camera image."""
+        if not self.fast_render:
+            return []
+        return [
+            scorer.name
+            for scorer in self.scorers
+            if scorer.kind == "clip" and self.column_perturbation(scorer).corrupts_images
+        ]
 
     def cells(self, tasks) -> int:
         """The (task, column) cells with trials: each column on the tasks it runs on."""

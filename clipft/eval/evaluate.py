@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import os
 import shutil
 from pathlib import Path
@@ -88,6 +89,12 @@ def evaluate(cfg: EvalConfig, progress_factory=None) -> dict:
 
         move_dataset_tasks(cfg.move_datasets)
     output = prepare_output(cfg)
+    if cfg.reference_path_columns():
+        logging.getLogger(__name__).warning(
+            "fast_render is off for %s: noise, blur and jpeg corrupt the whole camera image, as a real camera's, "
+            "so these columns render it and crop and resize it (the reference path)",
+            ", ".join(cfg.reference_path_columns()),
+        )
     episodes_path = output / EPISODES
     absorb_worker_records(output, episodes_path)  # left by a killed parallel run
     repair_records(episodes_path)

@@ -90,6 +90,10 @@ class MovesConfig:
                     f"scorer {scorer.name!r}: tasks {scorer.tasks!r} is for clipft eval's columns; collect-moves "
                     "records every column on every task of --task (give one spec per task instead)"
                 )
+            if scorer.perturbation is not None:
+                raise ConfigError(
+                    f"scorer {scorer.name!r}: perturbation is for clipft eval's columns, not collect-moves"
+                )
             scorer.validate()
         self.controller.validate()
         check_writable(Path(self.output))

@@ -41,6 +41,16 @@ def trial_variation(seed: int, trial: int, task: TaskSpec | None = None) -> Vari
     return Variation.for_episode(seed, trial)
 
 
+def trial_perturbation_seeds(seed: int, task: TaskSpec, trials) -> list[list[int]]:
+    """The seed sequence of each trial's perturbation of the images (``clipft.sim.perturb``): from the suite's
+    seed, the task and the trial (its protocol set's, as ``protocol_trial``), not the column, so every column
+    of a trial sees the same scene whatever its batch, shard or worker."""
+    key = zlib.crc32(f"perturbation/{task.name}".encode())
+    return [
+        [run_seed, key, run_trial] for run_seed, run_trial in (protocol_trial(seed, trial, task) for trial in trials)
+    ]
+
+
 def trial_rngs(seed: int, task: str | TaskSpec, scorer: str, trials) -> list[np.random.Generator]:
     """One generator per trial: a trial's random moves do not depend on its batch, shard or worker
     (nor on its protocol set's place in a longer run: ``protocol_trial``)."""

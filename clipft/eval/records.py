@@ -79,8 +79,11 @@ def absorb_worker_records(output: Path, episodes_path: Path) -> None:
     shutil.rmtree(folder)
 
 
-def episode_record(task: TaskSpec, scorer: str, trial: int, seed: int, steps: int, records, row: int) -> dict:
-    """The record of trial ``trial``, row ``row`` of a lockstep batch's ``run_trials`` answer."""
+def episode_record(
+    task: TaskSpec, scorer: str, trial: int, seed: int, steps: int, records, row: int, perturbation: dict | None = None
+) -> dict:
+    """The record of trial ``trial``, row ``row`` of a lockstep batch's ``run_trials`` answer; ``perturbation``:
+    what the trial's perturbation of the images drew (``TrialPerturbation.summary``), kept when there was one."""
     variation = trial_variation(seed, trial, task)
     distance = records.distance[row]
     reached = np.nonzero(distance <= task.success_distance)[0]
@@ -106,6 +109,8 @@ def episode_record(task: TaskSpec, scorer: str, trial: int, seed: int, steps: in
     ):
         if count is not None:
             record[key] = [[int(a), int(n)] for a, n in zip(agree[row], count[row], strict=True)]
+    if perturbation is not None:
+        record["perturbation"] = perturbation
     if trial == 0:
         record["distance"] = [round(float(value), 5) for value in distance]  # the example trial of the plots
     return record

@@ -15,7 +15,7 @@ from pathlib import Path
 from clipft.control.closed_loop import run_trials
 from clipft.eval.config import EvalConfig
 from clipft.eval.plots import gif_path, save_gif
-from clipft.eval.protocol import trial_rngs, trial_variation
+from clipft.eval.protocol import trial_perturbation_seeds, trial_rngs, trial_variation
 from clipft.eval.records import WORKERS, absorb_worker_records, append_records, episode_record
 from clipft.interrupt import StopRequest
 from clipft.scorers import build_scorer, column_controller, load_column_policy, load_scorer_models
@@ -70,11 +70,13 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
             if not scorer_configs[batch.scorer].deterministic:
                 rngs = trial_rngs(cfg.seed, task, batch.scorer, batch.trials)
             records = run_policy_trials(scorers[batch.scorer], task, variations, steps, stop, cfg.substeps, rngs)
+            perturbations = [None] * len(batch.trials)  # the policy acts on positions: no images to perturb
         else:
             if key not in scorers:
                 scorers[key] = build_scorer(scorer_configs[batch.scorer], task, loaded)
             scorer = scorers[key]
             gif_row = batch.trials.index(0) if cfg.gif and 0 in batch.trials else None
+            perturbation = cfg.column_perturbation(scorer_configs[batch.scorer])
             world = SimWorld(
                 task,
                 len(batch.trials),
@@ -83,7 +85,10 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
                 render=scorer.needs_images,
                 steps=steps,
                 substeps=cfg.substeps,
-                **fast_render_options(cfg.fast_render, scorer, cfg.image_size),  # clipft.control.sim_world
+                perturbation=perturbation,
+                perturbation_seeds=trial_perturbation_seeds(cfg.seed, task, batch.trials),
+                # the fast path (clipft.control.sim_world), but not for image corruptions
+                **fast_render_options(cfg.fast_render, scorer, cfg.image_size, perturbation),
             )
             try:
                 records = run_trials(
@@ -99,6 +104,7 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
                     frame_every=cfg.gif_every,
                     stop_at_success=cfg.stop_at_success,
                 )
+                perturbations = world.perturbations()
             finally:
                 world.close()
         if records is None:  # stopped mid-batch: its trials are not kept
@@ -106,7 +112,8 @@ def run_batches(cfg: EvalConfig, batches: list[TrialBatch], loaded: dict, episod
         if records.frames:
             save_gif(gif_path(Path(cfg.output), batch.task, batch.scorer), records.frames)
         lines = "".join(
-            json.dumps(episode_record(task, batch.scorer, trial, cfg.seed, steps, records, row)) + "\n"
+            json.dumps(episode_record(task, batch.scorer, trial, cfg.seed, steps, records, row, perturbations[row]))
+            + "\n"
             for row, trial in enumerate(batch.trials)
         )
         append_records(episodes_path, lines)

@@ -71,6 +71,10 @@ class RunConfig:
             )
         if self.scorer.kind == "ppo":
             raise ConfigError("--scorer.kind ppo acts in MetaWorld only; use goal, none or clip")
+        if self.scorer.perturbation is not None:
+            raise ConfigError(
+                "--scorer.perturbation is for clipft eval's simulated trials; a robot's camera is its own"
+            )
         self.scorer.validate()
         if self.position not in ("robot", "marker"):
             raise ConfigError(f"--position must be robot or marker, got {self.position!r}")
