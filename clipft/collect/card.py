@@ -67,6 +67,7 @@ def dataset_description(root: Path, meta: DatasetMeta, total_frames: int, total_
     view_flags = ""
     if meta.view_size:
         view_flags = f" --view-size {meta.view_size}" + (f" --view-crop '{meta.view_crop}'" if meta.view_crop else "")
+    perturbation_flags = "".join(f" --perturbation.{kind} {level}" for kind, level in meta.perturbation.items())
     spread = coverage_of(samples)
     template = jinja2.Environment(keep_trailing_newline=True).from_string(DATASET_TEMPLATE.read_text())
     return template.render(
@@ -97,6 +98,8 @@ def dataset_description(root: Path, meta: DatasetMeta, total_frames: int, total_
         features=list(docs.items()),
         samples_target=meta.samples_target,
         view_flags=view_flags,
+        perturbation=meta.describe_perturbation(),
+        perturbation_flags=perturbation_flags,
     )
 
 
@@ -142,6 +145,7 @@ def summarise(root: Path) -> str:
         f"  both directions present in {spread.bins_with_both_directions}/{len(spread.towards_per_bin)} equal-width bins of y; "
         f"towards per bin {spread.towards_per_bin}, away per bin {spread.away_per_bin}",
         f"  camera {meta.camera}, {meta.describe_images()}; seed {meta.seed}; clipft {meta.clipft_version}",
+        f"  domain randomisation of the images: {meta.describe_perturbation()}",
         "  features: "
         + ", ".join(f"{key} {tuple(value.shape)}" for key, value in first.items() if hasattr(value, "shape")),
         f"  card: {root / 'README.md'}; y histogram: {root / 'y_histogram.png'}",

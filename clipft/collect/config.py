@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Literal
 
 from clipft.errors import ConfigError
+from clipft.sim.perturb import PerturbationConfig
 from clipft.tasks import TaskSpec, resolve_tasks
 
 Camera = Literal["corner4", "corner", "corner2", "corner3", "topview", "behindGripper", "gripperPOV"]
@@ -111,6 +112,9 @@ class CollectConfig:
     """Create the Hub repo private."""
     behaviour: BehaviourConfig = field(default_factory=BehaviourConfig)
     """Behaviour-policy settings."""
+    perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
+    """Domain randomisation: each rollout's images perturbed as clipft eval's (camera pose, light, colours,
+    distractors, noise, blur, jpeg; off, low, middle or high), drawn from the rollout's seed. All off: as before."""
 
     def tasks(self) -> list[TaskSpec]:
         return resolve_tasks(self.task, self.t1, self.t2)
@@ -171,6 +175,12 @@ class CollectConfig:
             raise ConfigError(f"--workers must be >= 0 (0: one per core), got {self.workers}")
         self.shard_index_and_count()
         self.behaviour.validate()
+        self.perturbation.validate("--perturbation")
+        if self.view_size and self.perturbation.corrupts_images:
+            raise ConfigError(
+                f"--perturbation {self.perturbation.describe()}: noise, blur and jpeg corrupt the whole camera image; "
+                "collect it (--view-size 0) and let training crop and resize it"
+            )
         check_writable(Path(self.output))
 
 

@@ -152,6 +152,9 @@ class DatasetMeta:
     input size takes them as they are, with no crop or resize."""
     view_crop: list[int] = field(default_factory=list)
     """With view_size: the region of the camera image the images show (empty: all of it)."""
+    perturbation: dict = field(default_factory=dict)
+    """The domain randomisation of the images (``--perturbation``: each kind's level; empty: none): rollout e's
+    perturbation is drawn from (seed, task, e) (``rollout_perturbation_seed``), so it is reproducible."""
 
     @staticmethod
     def for_task(task: TaskSpec, config) -> DatasetMeta:
@@ -169,11 +172,16 @@ class DatasetMeta:
             samples_target=config.samples,
             view_size=getattr(config, "view_size", 0),
             view_crop=list(getattr(config, "view_crop", None) or []),
+            perturbation=perturbation_levels(getattr(config, "perturbation", None)),
         )
 
     def stored_size(self) -> int:
         """Side of the stored images: the view's size, else the camera image's."""
         return self.view_size or self.image_size
+
+    def describe_perturbation(self) -> str:
+        """The domain randomisation in words, e.g. 'camera middle, jpeg high', or 'none'."""
+        return ", ".join(f"{kind} {level}" for kind, level in self.perturbation.items()) or "none"
 
     def describe_images(self) -> str:
         """The stored images in words, e.g. '224x224' or '112x112, crop [56, 28, 224, 196] of the 224-px camera image'."""
@@ -196,6 +204,15 @@ class DatasetMeta:
         if not path.is_file():
             raise FileNotFoundError(f"{root} is not a clipft dataset: {CLIPFT_META} is missing")
         return DatasetMeta(**json.loads(path.read_text()))
+
+
+def perturbation_levels(config) -> dict:
+    """{kind: level} of the kinds a ``PerturbationConfig`` turns on (empty for None or all off)."""
+    from clipft.sim.perturb import KINDS
+
+    if config is None:
+        return {}
+    return {kind: getattr(config, kind) for kind in KINDS if getattr(config, kind) != "off"}
 
 
 def repo_id_for(task_name: str) -> str:

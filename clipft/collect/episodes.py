@@ -31,6 +31,12 @@ def rollout_seed(seed: int, task: TaskSpec, episode: int) -> list[int]:
     return [seed, zlib.crc32(task.env_id.encode()), episode]
 
 
+def rollout_perturbation_seed(seed: int, task: TaskSpec, episode: int) -> list[int]:
+    """Seed sequence of rollout ``episode``'s perturbation of the images (``--perturbation``): its own
+    stream, apart from the behaviour policy's, so turning it on leaves the rollouts' moves as they were."""
+    return [seed, zlib.crc32(f"perturbation/{task.env_id}".encode()), episode]
+
+
 def behaviour_policy(task: TaskSpec, cfg: CollectConfig, episode: int):
     """The behaviour policy of rollout ``episode``, seeded by (seed, task, episode) alone."""
     from clipft.collect.behaviour import BehaviourPolicy
@@ -47,6 +53,8 @@ def rollout(scene, policy, task: TaskSpec, cfg: CollectConfig, episode: int, sto
     from clipft.sim.metaworld_scene import Variation
 
     observation = scene.reset(Variation.for_episode(cfg.seed, episode))
+    if cfg.perturbation.active:
+        scene.perturb(rollout_perturbation_seed(cfg.seed, task, episode))
     policy.reset(observation)
     # y is stored as float32; deciding on the stored values keeps the rule exact in the data
     y_previous = float(np.float32(observation.y))
@@ -137,7 +145,8 @@ class EpisodeWriter:
 
 def collection_scene(task: TaskSpec, cfg: CollectConfig):
     """The scene a collection renders: the whole camera image, or with ``view_size`` only a model's
-    view of it (its crop, straight at its input size, meshes simplified as on eval's fast path)."""
+    view of it (its crop, straight at its input size, meshes simplified as on eval's fast path); each
+    rollout perturbs it with ``--perturbation`` (``rollout``)."""
     from clipft.sim.metaworld_scene import FAST_MESH_CELL, ImageView
     from clipft.sim.scenes import make_scene
 
@@ -145,7 +154,14 @@ def collection_scene(task: TaskSpec, cfg: CollectConfig):
     if cfg.view_size:
         view = ImageView(camera_size=cfg.image_size, crop=tuple(cfg.view_crop), size=cfg.view_size)
         options = {"view": view, "mesh_cell": FAST_MESH_CELL}
-    return make_scene(task, camera=cfg.camera, image_size=cfg.image_size, max_steps=cfg.episode_steps, **options)
+    return make_scene(
+        task,
+        camera=cfg.camera,
+        image_size=cfg.image_size,
+        max_steps=cfg.episode_steps,
+        perturbation=cfg.perturbation,
+        **options,
+    )
 
 
 def fill_dataset(

@@ -28,7 +28,7 @@ def merge_datasets(sources: list[Path], destination: Path, repo_id: str, samples
     metas = [DatasetMeta.read(source) for source in sources]
     first = metas[0]
     for source, meta in zip(sources, metas, strict=True):
-        for key in ("task", "t1", "t2", "delta_y", "camera", "image_size", "view_size", "view_crop"):
+        for key in ("task", "t1", "t2", "delta_y", "camera", "image_size", "view_size", "view_crop", "perturbation"):
             if getattr(meta, key) != getattr(first, key):
                 raise MergeError(
                     f"cannot merge {source} into {destination}: its {key} is {getattr(meta, key)!r}, "

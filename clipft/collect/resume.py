@@ -88,6 +88,7 @@ def check_resumable(root: Path, task: TaskSpec, cfg: CollectConfig) -> None:
         "view_size": "--view-size",
         "view_crop": "--view-crop",
         "seed": "--seed",
+        "perturbation": "--perturbation",
     }
     for key, flag in flags.items():
         if getattr(meta, key) != getattr(expected, key):
