@@ -205,7 +205,7 @@ def _parse_config(config_class, argv: list[str], positional: str | None = None):
     argv = _normalise_flags(argv, _boolean_fields(config_class))
     _check_flags(config_class, argv, command)
     try:
-        config = draccus.parse(config_class=config_class, config_path=config_path, args=argv, prog=prog)
+        config = _parse_quietly(draccus, config_class, config_path, argv, prog, command)
     except DecodingError as error:
         where = ".".join(error.key_path)
         message = str(error.message)
@@ -234,6 +234,30 @@ def _parse_config(config_class, argv: list[str], positional: str | None = None):
     if missing:
         named = [name.upper() if name == positional else "--" + name.replace("_", "-") for name in missing]
         raise ConfigError(f"missing {' and '.join(named)}; `clipft {command} --help` shows the usage and an example")
+    return config
+
+
+def _parse_quietly(draccus, config_class, config_path, argv: list[str], prog: str, command: str):
+    """``draccus.parse``, with argparse's refusals (a flag's value outside its choices) as one ConfigError
+    line instead of the whole usage and an exit; ``--help`` and draccus' own messages pass through."""
+    import contextlib
+    import io
+
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured):
+            config = draccus.parse(config_class=config_class, config_path=config_path, args=argv, prog=prog)
+    except SystemExit as exit:
+        lines = [line for line in captured.getvalue().splitlines() if ": error: " in line]
+        if exit.code in (0, None) or not lines:
+            sys.stderr.write(captured.getvalue())
+            raise
+        message = lines[-1].split(": error: ", 1)[1]
+        raise ConfigError(f"{message}; see `clipft {command} --help`") from None
+    except BaseException:
+        sys.stderr.write(captured.getvalue())
+        raise
+    sys.stderr.write(captured.getvalue())
     return config
 
 
