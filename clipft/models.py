@@ -53,10 +53,36 @@ class ModelConfig:
                 f"model.architecture {self.architecture!r} is not an open_clip architecture; e.g. {known} "
                 f"(all: open_clip.list_models()), or hf-hub:ORG/NAME / local-dir:DIR"
             )
+        check_activation(self.architecture, self.pretrained)
         if self.image_unlocked_groups < 0 or self.text_unlocked_layers < 0:
             raise ModelError("model.image_unlocked_groups and model.text_unlocked_layers must be >= 0")
         if self.image_crop:
             check_crop(self.image_crop)
+
+
+def check_activation(architecture: str, pretrained: str) -> None:
+    """A ModelError when an open_clip tag's weights were trained with another activation than the
+    architecture builds: open_clip only warns, and OpenAI's CLIP weights (QuickGELU) in a GELU model give
+    other features than OpenAI's model. The fix is the architecture's ``-quickgelu`` twin (or the reverse)."""
+    import open_clip
+    from open_clip.pretrained import get_pretrained_cfg
+
+    if not pretrained or architecture.startswith(SCHEMAS) or pretrained.startswith(SCHEMAS):
+        return
+    tag = get_pretrained_cfg(architecture, pretrained)
+    if not tag:
+        return
+    wanted = bool(tag.get("quick_gelu", False))
+    built = bool((open_clip.get_model_config(architecture) or {}).get("quick_gelu", False))
+    if wanted != built:
+        base = architecture.removesuffix("-quickgelu")
+        twin = f"{base}-quickgelu" if wanted else base
+        raise ModelError(
+            f"model.pretrained {pretrained!r}: these {architecture} weights were trained with "
+            f"{'QuickGELU' if wanted else 'GELU'}, but architecture {architecture!r} builds "
+            f"{'QuickGELU' if built else 'GELU'}; use --model.architecture {twin} (a local copy of the weights "
+            "loads into it with --model.pretrained=FILE)"
+        )
 
 
 def image_crop_of(config: ModelConfig) -> list[int]:

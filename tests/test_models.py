@@ -55,7 +55,16 @@ def test_locking_freezes_the_towers():
 
 def test_undownloadable_tag_says_how_to_pass_a_file():
     with pytest.raises(ModelError, match="--model.pretrained=/path/to"):
-        load_model(ModelConfig(architecture="ViT-B-32", pretrained="openai"))
+        load_model(ModelConfig(architecture="ViT-B-32-quickgelu", pretrained="openai"))
+
+
+def test_openai_weights_need_the_quickgelu_architecture():
+    """OpenAI's CLIP was trained with QuickGELU; open_clip's ViT-B-32 builds GELU and only warns."""
+    with pytest.raises(ModelError, match="trained with QuickGELU.*use --model.architecture ViT-B-32-quickgelu"):
+        ModelConfig(architecture="ViT-B-32", pretrained="openai").validate()
+    with pytest.raises(ModelError, match="trained with GELU.*use --model.architecture ViT-B-32 "):
+        ModelConfig(architecture="ViT-B-32-quickgelu", pretrained="laion2b_s34b_b79k").validate()
+    ModelConfig(architecture="ViT-B-32", pretrained="laion2b_s34b_b79k").validate()
 
 
 def test_local_dir_without_config(tmp_path):

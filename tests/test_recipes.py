@@ -33,7 +33,11 @@ def test_every_recipe_parses_and_validates():
         config = _parse_config(TrainConfig, [str(recipe)])
         config.validate()
     paper = _parse_config(TrainConfig, [str(REPO / "recipes" / "multitask.yaml")])
-    assert (paper.model.architecture, paper.model.pretrained, len(paper.data.datasets)) == ("ViT-B-32", "openai", 6)
+    assert (paper.model.architecture, paper.model.pretrained, len(paper.data.datasets)) == (
+        "ViT-B-32-quickgelu",
+        "openai",
+        6,
+    )
 
 
 def test_ppo_recipe_parses_into_the_papers_settings():
