@@ -277,9 +277,43 @@ def write_csv(path: Path, success: dict) -> None:
     frame.to_csv(path, index=False, na_rep="", lineterminator="\r\n")
 
 
+def column_perturbations(cfg: EvalConfig) -> dict[str, str]:
+    """{column: its perturbation in words} of the columns whose images are perturbed (empty: none is)."""
+    return {
+        scorer.name: cfg.column_perturbation(scorer).describe()
+        for scorer in cfg.scorers
+        if cfg.column_perturbation(scorer).active and scorer.kind != "ppo"
+    }
+
+
+def perturbation_sections(cfg: EvalConfig) -> list[str]:
+    """table.md's note of the perturbed columns and their render path (every trial's draw is in
+    episodes.jsonl), first, so that a model card's copy of the tables says so too."""
+    perturbed = column_perturbations(cfg)
+    if not perturbed:
+        return []
+    reference = set(cfg.reference_path_columns())
+
+    def path(scorer) -> str:
+        if scorer.kind != "clip":
+            return "takes no images"
+        return "fast path" if cfg.fast_render and scorer.name not in reference else "reference path"
+
+    rows = [[scorer.name, perturbed[scorer.name], path(scorer)] for scorer in cfg.scorers if scorer.name in perturbed]
+    title = "Perturbation of the images (drawn per trial from seed, task and trial)"
+    return [section(title, ["Scorer", "perturbation", "render"], rows)]
+
+
 def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results: dict, episodes_path: Path) -> None:
     """table.md, results.json, results.csv and the plots of ``results``."""
-    parts = [*success_sections(tasks, results), *signal_sections(results), *text_accuracy_sections(cfg, results)]
+    if column_perturbations(cfg):
+        results["perturbation"] = column_perturbations(cfg)
+    parts = [
+        *perturbation_sections(cfg),
+        *success_sections(tasks, results),
+        *signal_sections(results),
+        *text_accuracy_sections(cfg, results),
+    ]
     if results.get("move_signal"):
         parts += move_signal_sections(results["move_signal"])
     (output / "table.md").write_text("\n".join(parts))

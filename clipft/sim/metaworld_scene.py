@@ -410,7 +410,7 @@ class MetaWorldScene:
         )
         fixtures = fixtures[data.geom_xpos[fixtures][:, 2] > top - 0.05]
         radius = model.geom_rbound[fixtures][:, None]
-        raw = env._get_obs()
+        raw = env._get_curr_obs_combined_no_goal()  # hand [0:3], object [4:7]; _get_obs shifts its stack
         task_points = [
             raw[0:3],
             raw[4:7],

@@ -42,7 +42,6 @@ JPEG_LEVELS = {"low": 90, "middle": 70, "high": 40}
 """JPEG: the quality the image is compressed at and decoded from."""
 
 KINDS = ("camera", "light", "colours", "distractors", "noise", "blur", "jpeg")
-SCENE_KINDS = ("camera", "light", "colours", "distractors")
 IMAGE_KINDS = ("noise", "blur", "jpeg")
 DISTRACTOR_TRIES = 200
 """Random table positions tried for each distractor before it is left out."""
@@ -126,11 +125,15 @@ class Distractor:
     """One visual-only object: a MuJoCo geom type, its size, pose and colour."""
 
     type: int
+    """``mjtGeom``: box, sphere or cylinder."""
     size: np.ndarray
+    """(3,) MuJoCo's size parameters of that type (half sizes, radius, half height), m."""
     position: np.ndarray
+    """(3,) its centre, m."""
     rotation: np.ndarray
     """(3, 3) its orientation."""
     rgba: np.ndarray
+    """(4,) its colour."""
 
 
 @dataclass
@@ -139,25 +142,35 @@ class TrialPerturbation:
     image (``corrupt``). Its noise stream advances with every frame."""
 
     config: PerturbationConfig
+    """The levels it was drawn at."""
     camera_shift: np.ndarray | None = None
+    """(3,) m the camera moves (None: camera off)."""
     camera_rotation: np.ndarray | None = None
+    """(3, 3) its turn about its centre, in world axes."""
     camera_angle: float = 0.0
+    """That turn's angle, degrees."""
     light_scale: float = 1.0
+    """Every light's intensity factor."""
     light_rotation: np.ndarray | None = None
+    """(3, 3) the turn of every light's direction (None: light off)."""
     light_angle: float = 0.0
+    """That turn's angle, degrees."""
     light_tint: np.ndarray | None = None
+    """(3,) the lights' colour factors."""
     surface_colours: dict[str, tuple[np.ndarray, np.ndarray, float]] = field(default_factory=dict)
     """Surface name -> (geom ids, the colour mixed in, its weight)."""
     distractors: list[Distractor] = field(default_factory=list)
+    """The objects placed."""
     distractors_wanted: int = 0
+    """How many the level asks for (fewer are placed where the free table is too small)."""
     noise_sigma: float = 0.0
+    """Sensor noise, grey levels (0: off)."""
     blur_sigma: float = 0.0
+    """Blur, pixels (0: off)."""
     jpeg_quality: int = 0
+    """JPEG quality (0: off)."""
     noise_rng: np.random.Generator | None = None
-
-    @property
-    def changes_scene(self) -> bool:
-        return any(getattr(self.config, name) != "off" for name in SCENE_KINDS)
+    """The trial's noise stream, advanced by every frame."""
 
     def apply(self, scene, distractors: bool = True) -> None:
         """Edit an updated ``mjvScene``: the camera's GL pose (about its centre), the lights, the surfaces'
