@@ -69,13 +69,15 @@ def check_activation(architecture: str, pretrained: str) -> None:
 
     if not pretrained or architecture.startswith(SCHEMAS) or pretrained.startswith(SCHEMAS):
         return
+    base = architecture.removesuffix("-quickgelu")
     tag = get_pretrained_cfg(architecture, pretrained)
+    if not tag:  # open_clip may list a GELU tag under the base name only
+        tag = get_pretrained_cfg(base if base != architecture else f"{base}-quickgelu", pretrained)
     if not tag:
         return
     wanted = bool(tag.get("quick_gelu", False))
     built = bool((open_clip.get_model_config(architecture) or {}).get("quick_gelu", False))
     if wanted != built:
-        base = architecture.removesuffix("-quickgelu")
         twin = f"{base}-quickgelu" if wanted else base
         raise ModelError(
             f"model.pretrained {pretrained!r}: these {architecture} weights were trained with "
