@@ -29,10 +29,9 @@ def main() -> int:
     for task in results["tasks"]:
         cells = results["success"][task]
 
-        def rate(column: str) -> str:
-            cell = cells[column]
-            low, high = cell["success_any_ci95"]
-            return f"{cell['success_any']:.2f} ({low:.2f}-{high:.2f})"
+        def rate(column: str, cells: dict = cells) -> str:
+            low, high = cells[column]["success_any_ci95"]
+            return f"{cells[column]['success_any']:.2f} ({low:.2f}-{high:.2f})"
 
         quarter = " ".join(f"{cells[column]['success_first_quarter']:.2f}" for column in columns)
         median = " ".join(
@@ -40,9 +39,7 @@ def main() -> int:
             for column in columns
         )
         best_control = max(cells[column]["success_any"] for column in controls)
-        is_direction = (
-            cells[args.goal]["success_any"] >= args.goal_at_least and best_control <= args.chance_at_most
-        )
+        is_direction = cells[args.goal]["success_any"] >= args.goal_at_least and best_control <= args.chance_at_most
         direction += [task] if is_direction else []
         row = [task, *map(rate, columns), quarter, median, "**yes**" if is_direction else "no"]
         print("| " + " | ".join(row) + " |")
