@@ -200,6 +200,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
         "paper-sim.yaml",
         "ppo-clip-reward.yaml",
         "rearrange-sim.yaml",
+        "robustness-twins.yaml",
         "robustness.yaml",
         "survey.yaml",
         "table4.yaml",

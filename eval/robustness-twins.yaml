@@ -1,0 +1,68 @@
+# Run: clipft collect datasets/rearrange.yaml && clipft train recipes/tiny-rearrange.yaml && clipft eval eval/robustness-twins.yaml
+# The robustness table's twin rows: the tiny model of recipes/tiny-rearrange.yaml (both twins) with the paper's
+# controller on clean images and with each kind of perturbation at its middle level (docs/eval.md: camera 2 cm
+# and 3 deg, light +-30%, colours 0.3, one 3-cm distractor, sensor noise 5, blur 1 px, JPEG 70), beside no
+# signal (it takes no images). The paper's protocol of 5 initial positions x 6 trials on the positions of seeds
+# 0-4: 150 trials a cell, as Table 7. Trial k sees the same perturbation in every column of its kind.
+tasks: chair-rearrangement,box-rearrangement
+trials: 150
+steps: 0
+seed: 0
+lockstep: 10
+camera: corner4
+image_size: 224
+output: outputs/eval/robustness-twins
+scorers:
+- name: No signal
+  kind: none
+- name: tiny (finetune), clean
+  kind: clip
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune), camera middle
+  kind: clip
+  perturbation: {camera: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune), light middle
+  kind: clip
+  perturbation: {light: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune), colours middle
+  kind: clip
+  perturbation: {colours: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune), distractors middle
+  kind: clip
+  perturbation: {distractors: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune), noise middle
+  kind: clip
+  perturbation: {noise: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune), blur middle
+  kind: clip
+  perturbation: {blur: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune), jpeg middle
+  kind: clip
+  perturbation: {jpeg: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+text_accuracy_datasets:
+- outputs/datasets/rearrange-heldout/chair-rearrangement
+- outputs/datasets/rearrange-heldout/box-rearrangement
+text_accuracy_pairs: 2000
