@@ -199,3 +199,23 @@ def test_gif_of_trial_zero_and_a_killed_workers_records_are_kept(tmp_path):
     config.resume, config.gif = True, False
     resumed = evaluate(config, progress_factory=Progress())
     assert resumed["complete"] and (tmp_path / "run" / "episodes.jsonl").read_text().splitlines() == records
+
+
+def test_a_perturbed_column_has_no_text_accuracy(tmp_path, heldout):
+    """The held-out sets are clean renders, so a perturbed column's A would be its clean A under its name."""
+    from clipft.eval.report import text_accuracy_sections
+    from clipft.eval.text_accuracy import text_accuracy_table
+    from clipft.scorers import load_scorer_models
+    from clipft.sim.perturb import PerturbationConfig
+    from clipft.tasks import resolve_tasks
+
+    config = suite(tmp_path, text_accuracy_datasets=[heldout], text_accuracy_pairs=50)
+    clean = config.scorers[1]
+    config.scorers.append(
+        ScorerConfig(name="tiny jpeg", kind="clip", model=clean.model, perturbation=PerturbationConfig(jpeg="middle"))
+    )
+    table, by_gap = text_accuracy_table(config, resolve_tasks(config.tasks), load_scorer_models(config.scorers))
+    assert set(table["window-close"]) == set(by_gap["window-close"]) == {"tiny"}
+    results = {"tasks": ["window-close"], "text_accuracy": table, "text_accuracy_by_gap": by_gap}
+    (title, *_), *_ = [part.splitlines() for part in text_accuracy_sections(config, results)]
+    assert "perturbed columns: -, the held-out images are clean" in title

@@ -190,7 +190,8 @@ def text_accuracy_sections(cfg: EvalConfig, results: dict) -> list[str]:
         clip_scorers = [scorer.name for scorer in cfg.scorers if scorer.kind == "clip"]
         parts.append(
             task_table(
-                f"Text accuracy A on {cfg.text_accuracy_pairs} held-out pairs per task (as in Table 5)",
+                f"Text accuracy A on {cfg.text_accuracy_pairs} held-out pairs per task (as in Table 5)"
+                + ("; perturbed columns: -, the held-out images are clean" if column_perturbations(cfg) else ""),
                 results["tasks"],
                 clip_scorers,
                 lambda task, scorer: f"{accuracy[task][scorer]:.3f}" if scorer in accuracy.get(task, {}) else "-",
