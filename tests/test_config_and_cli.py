@@ -206,6 +206,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
         "table4.yaml",
         "tiny-finetune.yaml",
         "tiny-graded.yaml",
+        "tiny-wise.yaml",
     ]
     policy = tmp_path / "policy.zip"
     policy.write_bytes(b"")

@@ -24,6 +24,7 @@ def test_every_recipe_parses_and_validates():
         "tiny-multitask-graded.yaml",
         "tiny-multitask-round2.yaml",
         "tiny-multitask-view.yaml",
+        "tiny-multitask-wise.yaml",
         "tiny-multitask.yaml",
         "tiny-rearrange-moves.yaml",
         "tiny-rearrange.yaml",

@@ -166,6 +166,8 @@ def test_bad_inputs_fail_before_training(datasets, tmp_path):
             ConfigError,
             "fewer than data.group_size=128 training frames",
         ),
+        ({"wise_ft": 0.0}, ConfigError, "wise_ft must be in \\(0, 1\\]"),
+        ({"wise_ft": 0.5}, ConfigError, "give model.pretrained"),
     ]
     for changes, error, message in cases:
         output = tmp_path / f"run-{message.split()[0]}"
@@ -261,3 +263,30 @@ def test_a_cropped_run_records_its_crop_and_the_scorer_sees_what_training_saw(da
         crop_and_resize(Image.fromarray(camera), [0, 0, 80, 64], 112)
     with pytest.raises(ModelError, match="left < right"):
         ModelConfig(image_crop=[5, 0, 5, 10]).validate()
+
+
+def test_wise_ft_exports_the_mix_of_the_initial_and_trained_weights(datasets, tmp_path):
+    """The checkpoint keeps the trained weights; the export is (1 - w) x initial + w x trained, with its own A."""
+    import safetensors.torch
+
+    base = train(smoke_config(datasets, tmp_path / "base", threads=1), progress_factory=Progress())
+    initial = ModelConfig(architecture="clipft-tiny-p16-112", pretrained=f"local-dir:{base.export}")
+    tuned = train(smoke_config(datasets, tmp_path / "tuned", model=initial, threads=1), progress_factory=Progress())
+    mixed = train(  # one thread: the same trained weights as ``tuned``, bit for bit
+        smoke_config(datasets, tmp_path / "mixed", model=initial, wise_ft=0.25, threads=1), progress_factory=Progress()
+    )
+    weights = {
+        name: safetensors.torch.load_file(run.export / "open_clip_model.safetensors")
+        for name, run in (("initial", base), ("tuned", tuned), ("mixed", mixed))
+    }
+    moved = 0
+    for key, tensor in weights["mixed"].items():
+        if tensor.is_floating_point():
+            expected = 0.75 * weights["initial"][key] + 0.25 * weights["tuned"][key]
+            assert torch.equal(tensor, expected), key
+            moved += not torch.equal(weights["initial"][key], weights["tuned"][key])
+    assert moved > 0
+    info = json.loads((mixed.export / "clipft.json").read_text())
+    assert info["wise_ft"] == 0.25 and "wise_ft" not in json.loads((tuned.export / "clipft.json").read_text())
+    assert "WiSE-FT" in (mixed.export / "README.md").read_text()
+    assert set(info["held_out_text_accuracy"]) == {"drawer-open", "window-open"}

@@ -152,10 +152,21 @@ class TrainConfig:
     """Steps between metric rows."""
     tensorboard: bool = False
     """Also log to tensorboard (needs the tensorboard package)."""
+    wise_ft: float = 1.0
+    """Not the paper's: the export's weights are (1 - wise_ft) x the initial model's + wise_ft x the trained
+    ones (WiSE-FT, weight-space ensembling), and its A is measured on them; 1: the trained weights. It keeps
+    a fine-tune's closed-loop signal and much of its initial model's A (docs/train.md). Needs model.pretrained."""
 
     def validate(self) -> None:
         self.model.validate()
         self.data.validate()
+        if not 0 < self.wise_ft <= 1:
+            raise ConfigError(f"wise_ft must be in (0, 1] (1: the trained weights), got {self.wise_ft}")
+        if self.wise_ft < 1 and not self.model.pretrained:
+            raise ConfigError(
+                "wise_ft < 1 mixes the trained weights with the initial model's: give model.pretrained "
+                "(e.g. local-dir:outputs/runs/tiny-multitask-view/export), not a random initialisation"
+            )
         for name in (
             "steps",
             "pairs_per_step",

@@ -49,6 +49,8 @@ def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[
         "image_crop": image_crop_of(cfg.model),
         "steps": cfg.steps,
     }
+    if cfg.wise_ft < 1:  # WiSE-FT: the weights are a mix of the initial model's and the trained ones
+        info["wise_ft"] = cfg.wise_ft
     (staging / "clipft.json").write_text(json.dumps(info, indent=2) + "\n")
     shutil.copy(run / "config.yaml", staging / "config.yaml")
     if (run / METRICS).is_file():
@@ -85,7 +87,12 @@ def render_model_card(
         title=f"clipft {cfg.model.architecture.split(':')[-1].split('/')[-1]} fine-tuned on {len(tasks)} task(s)",
         export_path=str(export),
         architecture=cfg.model.architecture,
-        initialisation=describe_source(cfg.model),
+        initialisation=describe_source(cfg.model)
+        + (
+            f"; the weights are (1 - {cfg.wise_ft}) x that model's + {cfg.wise_ft} x the fine-tuned ones (WiSE-FT)"
+            if cfg.wise_ft < 1
+            else ""
+        ),
         parameters=f"{parameters / 1e6:.1f}M",
         image_size=image_size,
         image_crop=(

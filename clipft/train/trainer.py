@@ -72,6 +72,20 @@ def _schedule(warmup: int, total: int):
     return factor
 
 
+def mix_with_initial(model, cfg: TrainConfig) -> None:
+    """WiSE-FT in place: every floating-point weight becomes (1 - w) x the initial model's + w x its own,
+    w = ``cfg.wise_ft``; the initial model is ``cfg.model`` loaded again (a pretrained source)."""
+    from clipft.models import load_model
+
+    initial = load_model(cfg.model)[0].state_dict()
+    weight = cfg.wise_ft
+    with torch.no_grad():
+        for name, tensor in model.state_dict().items():
+            if tensor.is_floating_point():
+                start = initial[name].to(tensor.device, torch.float32)
+                tensor.copy_(((1 - weight) * start + weight * tensor.float()).to(tensor.dtype))
+
+
 def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     """Fine-tune ``cfg.model`` on ``cfg.data``; see the module docstring."""
     cfg.validate()
@@ -223,6 +237,11 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     complete = sampler.step >= cfg.steps
     export = None
     if complete and accelerator.is_main_process:
+        if cfg.wise_ft < 1:  # the checkpoints keep the trained weights; the export holds the mix
+            mix_with_initial(unwrapped, cfg)
+            accuracy = {}
+            if held_out_moves:
+                move_metrics = evaluate_moves(unwrapped, held_out_moves, mean, std, device)
         if validation and not accuracy:
             accuracy = evaluate_text_accuracy(unwrapped, validation_tasks, validation, prompts, mean, std, device)
         from clipft.train.export import export_run
