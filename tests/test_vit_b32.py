@@ -29,7 +29,20 @@ def openai_like_file(tmp_path_factory) -> Path:
     return path
 
 
-def test_the_multitask_recipe_trains_from_a_local_checkpoint_file_exports_and_scores(tmp_path, openai_like_file):
+@pytest.fixture
+def fresh_accelerate_state():
+    """accelerate keeps one process-wide state, fixed by the first Accelerator (mixed_precision 'no' in the
+    suite's other trainings): reset it around this bf16 run, as a new process would start."""
+    from accelerate.state import AcceleratorState
+
+    AcceleratorState._reset_state(reset_partial_state=True)
+    yield
+    AcceleratorState._reset_state(reset_partial_state=True)
+
+
+def test_the_multitask_recipe_trains_from_a_local_checkpoint_file_exports_and_scores(
+    tmp_path, openai_like_file, fresh_accelerate_state
+):
     import open_clip
     from safetensors.torch import load_file
 
