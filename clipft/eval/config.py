@@ -134,6 +134,11 @@ class EvalConfig:
         """The perturbation a column's trials get: its own, else the suite's."""
         return scorer.perturbation if scorer.perturbation is not None else self.perturbation
 
+    def perturbs_images(self, scorer: ScorerConfig) -> bool:
+        """Whether a column scores perturbed images (a clip column under an active perturbation): its
+        held-out A and move measure, taken on clean renders, would not be its own."""
+        return scorer.kind == "clip" and self.column_perturbation(scorer).active
+
     def reference_path_columns(self) -> list[str]:
         """The CLIP columns that ``fast_render`` leaves on the reference path: their perturbation
         corrupts the images, which a real camera does to the whole camera image."""

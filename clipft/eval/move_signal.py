@@ -23,8 +23,8 @@ def move_signal_table(cfg, tasks, loaded: dict) -> dict:
     margins_cache: dict = {}  # (task, model) -> R1 - R2: the columns of one model (follow, random sign) share it
     for task in tasks:
         for scorer_config in cfg.scorers:
-            perturbed = scorer_config.kind == "clip" and cfg.column_perturbation(scorer_config).active
-            if scorer_config.kind not in ("clip", "none") or perturbed or not scorer_config.runs_on(task.name):
+            skipped = scorer_config.kind not in ("clip", "none") or cfg.perturbs_images(scorer_config)
+            if skipped or not scorer_config.runs_on(task.name):
                 continue
             scorer = build_scorer(scorer_config, task, loaded) if scorer_config.kind == "clip" else None
             size, crop = (scorer.image_size, scorer.crop) if scorer is not None else (32, None)

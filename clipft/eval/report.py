@@ -191,7 +191,11 @@ def text_accuracy_sections(cfg: EvalConfig, results: dict) -> list[str]:
         parts.append(
             task_table(
                 f"Text accuracy A on {cfg.text_accuracy_pairs} held-out pairs per task (as in Table 5)"
-                + ("; perturbed columns: -, the held-out images are clean" if column_perturbations(cfg) else ""),
+                + (
+                    "; perturbed columns: -, the held-out images are clean"
+                    if any(map(cfg.perturbs_images, cfg.scorers))
+                    else ""
+                ),
                 results["tasks"],
                 clip_scorers,
                 lambda task, scorer: f"{accuracy[task][scorer]:.3f}" if scorer in accuracy.get(task, {}) else "-",
@@ -307,8 +311,8 @@ def perturbation_sections(cfg: EvalConfig) -> list[str]:
 
 def write_outputs(output: Path, cfg: EvalConfig, tasks: list[TaskSpec], results: dict, episodes_path: Path) -> None:
     """table.md, results.json, results.csv and the plots of ``results``."""
-    if column_perturbations(cfg):
-        results["perturbation"] = column_perturbations(cfg)
+    if perturbed := column_perturbations(cfg):
+        results["perturbation"] = perturbed
     parts = [
         *perturbation_sections(cfg),
         *success_sections(tasks, results),

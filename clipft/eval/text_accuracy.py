@@ -46,7 +46,7 @@ def text_accuracy_table(cfg: EvalConfig, tasks: list[TaskSpec], loaded: dict) ->
     held_out: dict = {}  # (task, input size, crop) -> its frames, loaded once for every column and member
     scored: dict = {}  # (task, model) -> R1 - R2 of the pairs: a model in several columns is encoded once
     for scorer_config in cfg.scorers:
-        if scorer_config.kind != "clip" or cfg.column_perturbation(scorer_config).active:
+        if scorer_config.kind != "clip" or cfg.perturbs_images(scorer_config):
             continue  # the held-out sets are clean renders: a perturbed column's A would be its clean A
         for task in tasks:
             if not scorer_config.runs_on(task.name):
