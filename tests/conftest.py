@@ -137,3 +137,26 @@ def tiny_weights(tmp_path_factory) -> str:
     path = tmp_path_factory.mktemp("model") / "tiny.pt"
     torch.save(model.state_dict(), path)
     return str(path)
+
+
+def lockstep_pair(task: str, trials: int, perturbation=None):
+    """Two lockstep renderers over the same MetaWorld trials at the fast path's 112-px view: one draws each
+    scene's fixed part once, the other whole scenes. With ``perturbation`` each trial k draws it from [0, 9, k]."""
+    from clipft.sim.lockstep_render import LockstepRenderer
+    from clipft.sim.metaworld_scene import ImageView, MetaWorldScene, Variation
+    from clipft.tasks import PAPER_TASKS
+
+    view = ImageView(224, (56, 28, 224, 196), 112)
+    worlds = [
+        [
+            MetaWorldScene(PAPER_TASKS[task], view=view, mesh_cell=0.004, perturbation=perturbation)
+            for _ in range(trials)
+        ]
+        for _ in range(2)
+    ]
+    for scenes in worlds:
+        for trial, scene in enumerate(scenes):
+            scene.reset(Variation.for_episode(0, trial))
+            if perturbation is not None:
+                scene.perturb([0, 9, trial])
+    return worlds, [LockstepRenderer(scenes, 112) for scenes in worlds]

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import torch
+from conftest import lockstep_pair
 from PIL import Image
 
 from clipft.preprocess import crop_and_resize
@@ -258,26 +259,13 @@ def test_one_context_draws_the_lockstep_scenes_as_each_scene_renders_itself(monk
             scene.close()
 
 
-def _lockstep_pair(task: str, trials: int):
-    """Two lockstep renderers over the same trials: one draws each scene's fixed part once, the other whole scenes."""
-    from clipft.sim.lockstep_render import LockstepRenderer
-    from clipft.sim.metaworld_scene import MetaWorldScene
-
-    view = ImageView(224, (56, 28, 224, 196), 112)
-    worlds = [[MetaWorldScene(PAPER_TASKS[task], view=view, mesh_cell=0.004) for _ in range(trials)] for _ in range(2)]
-    for scenes in worlds:
-        for trial, scene in enumerate(scenes):
-            scene.reset(Variation.for_episode(0, trial))
-    return worlds, [LockstepRenderer(scenes, 112) for scenes in worlds]
-
-
 @pytest.mark.metaworld
 @pytest.mark.parametrize("task", ["drawer-open", "door-close", "window-open"])
 def test_the_fixed_part_drawn_once_gives_the_image_of_the_whole_scene(task):
     """Each frame draws only the moving geoms over each scene's kept fixed part: bit for bit the
     image of the whole scene, through a reset that moves the fixtures. A window's glass blends with
     what lies behind it, so its scenes are drawn whole."""
-    worlds, (parts, whole) = _lockstep_pair(task, 3)
+    worlds, (parts, whole) = lockstep_pair(task, 3)
     rng = np.random.default_rng(0)
     images = [np.zeros((3, 112, 112, 3), dtype=np.uint8) for _ in range(2)]
     try:

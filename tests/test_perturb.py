@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import Progress
+from conftest import Progress, lockstep_pair
 
 from clipft.errors import ConfigError
 from clipft.sim.metaworld_scene import ImageView, Variation
@@ -360,23 +360,11 @@ def test_a_perturbed_scene_must_draw_its_perturbation_before_it_renders():
 def test_the_fixed_part_drawn_once_stays_exact_under_scene_perturbations():
     """The fast path's lockstep renderer keeps each trial's fixed part with its camera, lights, colours and
     distractors: bit for bit the whole perturbed scene, also after a perturbation is drawn anew."""
-    from clipft.sim.lockstep_render import LockstepRenderer
     from clipft.sim.metaworld_scene import MetaWorldScene
 
     perturbation = PerturbationConfig(camera="high", light="middle", colours="middle", distractors="high")
     view = ImageView(224, (56, 28, 224, 196), 112)
-    worlds = [
-        [
-            MetaWorldScene(PAPER_TASKS["drawer-open"], view=view, mesh_cell=0.004, perturbation=perturbation)
-            for _ in range(2)
-        ]
-        for _ in range(2)
-    ]
-    for scenes in worlds:
-        for trial, scene in enumerate(scenes):
-            scene.reset(Variation.for_episode(0, trial))
-            scene.perturb([0, 9, trial])
-    parts, whole = (LockstepRenderer(scenes, 112) for scenes in worlds)
+    worlds, (parts, whole) = lockstep_pair("drawer-open", 2, perturbation)
     images = [np.zeros((2, 112, 112, 3), dtype=np.uint8) for _ in range(2)]
     rng = np.random.default_rng(0)
     try:
