@@ -283,10 +283,13 @@ def test_whole_tasks_on_two_workers_are_the_one_worker_data_even_interrupted(tmp
 def test_each_tasks_shards_merge_while_the_workers_collect_the_next(tmp_path):
     first = tmp_path / "drawer-close"
     seen = []  # at each progress update: is the first task's merged dataset there yet?
-    # two tasks on three workers: both are split (whole tasks only in multiples of the workers)
-    cfg = CollectConfig(task="drawer-close,window-close", samples=120, output=str(tmp_path), workers=3, **SMALL)
+    # five tasks on two workers: the first is split and goes first, then each worker collects two
+    # whole tasks (four times its shard), long enough for the merge to end before the workers do
+    # (with one whole task each, an idle machine's workers could end first)
+    tasks = "drawer-close,window-close,window-open,drawer-open,button-press"
+    cfg = CollectConfig(task=tasks, samples=120, output=str(tmp_path), workers=2, **SMALL)
     results = collect(cfg, progress_factory=Progress(on_update=lambda _: seen.append(first.exists())))
-    assert [result.samples for result in results] == [120, 120]
+    assert [result.samples for result in results] == [120] * 5
     assert results[0].root == first
     assert True in seen  # merged before the workers ended (the final merge runs after the last update)
     assert load(first, "drawer-close").num_frames == 120
