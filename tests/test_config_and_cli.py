@@ -77,8 +77,9 @@ def test_every_dataset_spec_parses_and_validates():
         kinds.append(MovesConfig if first.startswith("# Run: clipft collect-moves") else CollectConfig)
         cfg = _parse_config(kinds[-1], [str(spec)])
         cfg.validate()
-    # the demo's move datasets, the six tasks' (training, held out, round 2), the twins' (training, held out)
-    assert kinds.count(MovesConfig) == 8
+    # the demo's move datasets, the six tasks' (training, held out, round 2), the twins' (training, held
+    # out), the PPO reward model's
+    assert kinds.count(MovesConfig) == 9
     six = _parse_config(CollectConfig, [str(REPO / "datasets" / "metaworld-6task.yaml")])
     assert len(six.tasks()) == 6 and six.samples * 6 >= 100_000
 
@@ -198,7 +199,9 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
         "demo.yaml",
         "direction.yaml",
         "paper-sim.yaml",
-        "ppo-clip-reward.yaml",
+        "ppo-rewards-door-open.yaml",
+        "ppo-rewards-drawer-open.yaml",
+        "ppo-rewards-window-open.yaml",
         "rearrange-sim.yaml",
         "robustness-twins.yaml",
         "robustness.yaml",

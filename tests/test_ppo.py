@@ -7,6 +7,7 @@ import math
 import os
 import signal
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from conftest import Progress
@@ -275,3 +276,111 @@ def test_ppo_benchmark_reports_training_and_physics_rates():
     for key in ("physics_only_steps_per_s", "rollout_steps_per_s", "training_steps_per_s", "full_run_minutes"):
         assert result[key] > 0, key
     assert result["full_run_steps"] == 3000 * 500
+
+
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"reward": "none"}, "set --reach-weight > 0"),
+        ({"reward": "noise"}, "noise_sigma must be > 0 with reward noise"),
+        ({"noise_sigma": 0.1}, "noise_sigma must be > 0 with reward noise and 0 otherwise"),
+        ({"reach_weight": -1.0}, "reach_weight must be >= 0"),
+    ],
+)
+def test_bad_reward_settings_are_named(change, key):
+    with pytest.raises(ValueError, match=key):
+        PPOConfig(**change).validate()
+
+
+class _Reach(gym.Env):
+    """A fake environment whose hand-to-object distance is ``distances[k]`` after step k, reward 3."""
+
+    observation_space = gym.spaces.Box(0, 1, (1,), np.float32)
+    action_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+    def __init__(self, distances):
+        self.distances, self.finished = distances, []
+
+    def reset(self, *, seed=None, options=None):
+        self.index = 0
+        return np.zeros(1, np.float32), {"reach_distance": self.distances[0]}
+
+    def step(self, action):
+        self.index += 1
+        truncated = self.index == len(self.distances) - 1
+        if truncated:
+            self.finished.append({"task": "x"})
+        return np.zeros(1, np.float32), 3.0, False, truncated, {"reach_distance": self.distances[self.index]}
+
+
+def test_reach_shaping_noise_and_the_learners_stats():
+    from clipft.baseline.rewards import NoiseReward, ReachShaping, RewardStats
+
+    distances = [0.3, 0.25, 0.26, 0.1]
+    env = RewardStats(ReachShaping(_Reach(distances), weight=2.0, gamma=0.9))
+    env.reset()
+    rewards = [env.step(np.zeros(1))[1] for _ in range(3)]
+    expected = [3 + 2 * (0.9 * before - after) for before, after in zip(distances[:-1], distances[1:], strict=True)]
+    np.testing.assert_allclose(rewards, expected)
+    stats = env.unwrapped.finished[-1]
+    assert stats["reward_mean"] == pytest.approx(np.mean(expected)) and "model_reward_std" not in stats
+    noisy = RewardStats(NoiseReward(_Reach(distances * 100), 0.5, np.random.default_rng(0)))
+    noisy.reset()
+    rewards = [noisy.step(np.zeros(1))[1] for _ in range(399)]
+    assert 0.45 < np.std(rewards) < 0.55 and abs(np.mean(rewards)) < 0.1  # the environment's 3 is replaced
+    stats = noisy.unwrapped.finished[-1]
+    assert stats["model_reward_std"] == pytest.approx(np.std(rewards)) == pytest.approx(stats["reward_std"])
+
+
+@pytest.mark.metaworld
+def test_the_sparse_reward_and_reach_distance_come_from_the_scene():
+    from clipft.baseline.env import MultiTaskEnv
+    from clipft.tasks import resolve_tasks
+
+    env = MultiTaskEnv(resolve_tasks("drawer-open"), 0, 1, seed=1000, episode_steps=40, substeps=8, reward="sparse")
+    _, info = env.reset()
+    raw = env._env._get_obs()
+    assert info["reach_distance"] == pytest.approx(float(np.linalg.norm(raw[4:7] - raw[0:3])))
+    _, reward, *_, info = env.step(np.array([0.0, 1.0, 0.0]))
+    raw = env._env._get_obs()
+    assert reward == 0.0 and info["reach_distance"] == pytest.approx(float(np.linalg.norm(raw[4:7] - raw[0:3])))
+    # the drawer pulled open by hand: the step that ends in success is rewarded 1
+    env.reset()
+    env._env.data.qpos[9] = -0.2  # the drawer's slide joint, past its success distance
+    _, reward, *_ = env.step(np.zeros(3))
+    offset = env._env._target_pos - env._env._get_obs()[4:7]
+    assert env.task.success_distance_of(tuple(offset)) <= env.task.success_distance and reward == 1.0
+    env.close()
+
+
+@pytest.mark.metaworld
+@pytest.mark.parametrize(
+    "reward, flags",
+    [
+        ("metaworld", []),
+        ("sparse", []),
+        ("none", ["--reach-weight=2"]),
+        ("noise", ["--noise-sigma=0.05", "--reach-weight=2"]),
+        ("clip", ["--reach-weight=2"]),
+        ("clip_progress", []),
+    ],
+)
+def test_ppo_trains_on_each_reward_form(reward, flags, tiny_weights, tmp_path):
+    from clipft.baseline.policy import load_policy
+    from clipft.cli import main
+
+    output = tmp_path / "run"
+    arguments = ["baseline", "ppo", f"--output={output}", "--tasks=drawer-open", "--episodes=2", f"--reward={reward}"]
+    arguments += ["--episode-steps=20", "--envs=2", "--update_steps=40", "--epochs=2", "--substeps=2", *flags]
+    if reward.startswith("clip"):
+        arguments += [f"--reward-model.pretrained={tiny_weights}", "--reward-image-size=64"]
+    assert main(arguments) == 0
+    row = json.loads((output / "metrics.jsonl").read_text().splitlines()[-1])
+    assert row["episodes"] == 2 and row["reward_std"] >= 0
+    assert ("model_reward_std" in row) == (reward in ("noise", "clip", "clip_progress"))
+    if reward == "noise":
+        assert 0.025 < row["model_reward_std"] < 0.075
+    if reward in ("metaworld", "none", "noise", "clip"):
+        assert row["reward_std"] > 0  # a reward that varies: MetaWorld's, the reach term, noise, the model
+    meta = load_policy(output / "policy.zip").clipft_meta
+    assert meta["reward"] == reward and meta["reach_weight"] == (2.0 if flags and "reach" in flags[-1] else 0.0)

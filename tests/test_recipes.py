@@ -17,6 +17,7 @@ def test_every_recipe_parses_and_validates():
     assert [path.name for path in recipes] == [
         "demo.yaml",
         "multitask.yaml",
+        "ppo-reward.yaml",
         "smoke.yaml",
         "tiny-box-finetune.yaml",
         "tiny-chair-away.yaml",

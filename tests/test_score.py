@@ -192,10 +192,14 @@ def test_an_unknown_image_key_lists_the_datasets_keys(model_config, dataset, tmp
 def test_the_score_benchmark_reports_scoring_beside_the_encoder_only_rate():
     from clipft.bench import measure_score
 
-    result = measure_score("clipft-tiny-p16-112", frames=8, batch_size=4, repeats=1)
+    result = measure_score("clipft-tiny-p16-112", frames=8, batch_size=4, repeats=1, envs=2)
     assert result["frames"] == 8 and result["encoder_only_images_per_s"] > 0 and result["command_frames_per_s"] > 0
     assert result["over_encoder_only"] == pytest.approx(
         result["scoring_frames_per_s"] / result["encoder_only_images_per_s"]
+    )
+    assert result["vector_envs"] == 2 and result["vector_rewards_per_s"] > 0
+    assert result["vector_over_encoder_only"] == pytest.approx(
+        result["vector_rewards_per_s"] / result["vector_encoder_only_images_per_s"]
     )
     repeated = measure_score("clipft-tiny-p16-112", frames=8, batch_size=4, repeats=2)
     assert repeated["repeats"] == 2 and repeated["over_encoder_only_per_cpu_second"] > 0

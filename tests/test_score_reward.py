@@ -62,9 +62,31 @@ def test_the_reward_is_the_models_signal_of_the_rendered_frames(tiny_weights):
     assert not np.allclose(expected, model.score_episode(frames).signal[1:])  # other texts, other reward
 
 
+def test_the_progress_form_rewards_the_change_of_progress_since_the_first_frame(tiny_weights):
+    frames = np.random.default_rng(1).integers(0, 256, (6, 64, 64, 3), dtype=np.uint8)
+    drawer = TASKS["drawer-open"]
+    model = ProgressModel(
+        ModelConfig(architecture="clipft-tiny-p16-112", pretrained=tiny_weights), drawer.t1, drawer.t2
+    )
+    features = model.encode(frames)
+    potential = model.signal_of_features(features, features[:1].expand_as(features))
+    assert potential[0] == 0 and np.all(potential[1:] != 0)
+    for gamma in (1.0, 0.9):
+        env = ClipReward(Frames(frames, ["drawer-open"]), model, form="progress", gamma=gamma)
+        env.reset()
+        rewards = [env.step(np.zeros(1))[1] for _ in range(len(frames) - 1)]
+        np.testing.assert_allclose(rewards, gamma * potential[1:] - potential[:-1], rtol=1e-4, atol=1e-5)
+        if gamma == 1:  # undiscounted, an episode's rewards add up to its last frame's progress
+            np.testing.assert_allclose(sum(rewards), potential[-1], rtol=1e-4, atol=1e-5)
+    with pytest.raises(ValueError, match="form must be one of signal, progress"):
+        ClipReward(Frames(frames, ["drawer-open"]), model, form="potential")
+
+
 def test_a_clip_reward_without_weights_is_refused():
     with pytest.raises(ConfigError, match="--reward-model.pretrained"):
         PPOConfig(reward="clip").validate()
+    with pytest.raises(ConfigError, match="reward clip_progress needs trained weights"):
+        PPOConfig(reward="clip_progress").validate()
 
 
 @pytest.mark.metaworld
@@ -90,3 +112,42 @@ def test_ppo_trains_on_the_clip_reward_of_rendered_frames(tiny_weights, tmp_path
     clip, metaworld = np.array(seen).T
     assert np.all(np.abs(clip) <= 2) and not np.allclose(clip, metaworld)
     assert policy.load_policy(output / "policy.zip").clipft_meta["reward"] == "clip"
+
+
+@pytest.mark.parametrize("form", ["signal", "progress"])
+def test_the_vector_reward_is_clip_reward_in_one_batch(tiny_weights, form):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from clipft.score.reward import RenderFrame, VecClipReward
+
+    rng = np.random.default_rng(2)
+    frames = [rng.integers(0, 256, (5, 64, 64, 3), dtype=np.uint8) for _ in range(2)]
+    tasks = ["drawer-open", "window-close"]
+    texts = [(TASKS[name].t1, TASKS[name].t2) for name in tasks]
+    model = ProgressModel(ModelConfig(architecture="clipft-tiny-p16-112", pretrained=tiny_weights), *texts[0])
+    vector = VecClipReward(
+        DummyVecEnv([lambda k=k: RenderFrame(Frames(frames[k], [tasks[k]])) for k in range(2)]),
+        model,
+        texts=texts,
+        form=form,
+        gamma=0.9,
+    )
+    single = [
+        ClipReward(Frames(frames[k], [tasks[k]]), model.with_texts(*texts[k]), form=form, gamma=0.9) for k in range(2)
+    ]
+    vector.reset()
+    for env in single:
+        env.reset()
+    for step in range(2 * (len(frames[0]) - 1)):  # two episodes: the vector resets each env itself
+        _, rewards, dones, infos = vector.step(np.zeros((2, 1)))
+        expected = []
+        for env in single:
+            _, reward, _, truncated, _ = env.step(np.zeros(1))
+            expected.append(reward)
+            if truncated:
+                env.reset()
+        np.testing.assert_allclose(rewards, expected, rtol=1e-4, atol=1e-5)
+        assert all("frame" not in info and info["env_reward"] == 7.0 for info in infos)
+        assert dones.tolist() == [step % 4 == 3] * 2
+    with pytest.raises(ValueError, match="wrap each in clipft.score.reward.RenderFrame"):
+        VecClipReward(DummyVecEnv([lambda: Frames(frames[0], tasks[:1])]), model).reset()

@@ -79,15 +79,26 @@ class PPOConfig:
     """Most recent checkpoints kept."""
     resume: bool = False
     """Continue the run in output from its latest checkpoint (model, optimizer, step and episode counts)."""
-    reward: Literal["metaworld", "clip"] = "metaworld"
-    """The reward PPO learns from: MetaWorld's own, or clip: a clipft model's R1 - R2 of the frames rendered
-    before and after each control step, against the running task's T1/T2 (clipft.score.reward.ClipReward)."""
+    reward: Literal["metaworld", "sparse", "clip", "clip_progress", "noise", "none"] = "metaworld"
+    """The reward PPO learns from: metaworld (MetaWorld's shaped reward), sparse (1 on a step that ends
+    in success by the task's rule, else 0), clip (a clipft model's R1 - R2 of the frames rendered before
+    and after each control step, against the running task's T1/T2: clipft.score.reward.ClipReward),
+    clip_progress (potential-based shaping on the model's progress since the episode's first frame),
+    noise (Gaussian noise of noise_sigma a step: the model-free control of a clip reward) or none
+    (nothing: with reach_weight, the reach term alone)."""
+    reach_weight: float = 0.0
+    """Weight of a reach term added to the reward: potential-based shaping on minus the hand-to-object
+    distance in metres (the approach the paper's controller is given), gamma d[t] - d[t+1] a step
+    times this weight. 0: none."""
+    noise_sigma: float = 0.0
+    """For reward noise: the standard deviation of its reward a step (size it to a clip run's
+    metrics.jsonl model_reward_std)."""
     reward_model: ModelConfig = field(default_factory=lambda: ModelConfig(architecture="clipft-tiny-p16-112"))
-    """For reward clip: the model (e.g. --reward-model.pretrained=local-dir:outputs/demo/run/export)."""
+    """For the clip rewards: the model (e.g. --reward-model.pretrained=local-dir:outputs/demo/run/export)."""
     reward_camera: Camera = "corner4"
-    """For reward clip: the MetaWorld camera rendered each step (the one the model's data was collected with)."""
+    """For the clip rewards: the MetaWorld camera rendered each step (the one the model's data was collected with)."""
     reward_image_size: int = 224
-    """For reward clip: the rendered frame's size in pixels (the collected data's; the model resizes it)."""
+    """For the clip rewards: the rendered frame's size in pixels (the collected data's; the model resizes it)."""
 
     def validate(self) -> None:
         others = [task.name for task in resolve_tasks(self.tasks) if task.simulator != "metaworld"]
@@ -124,11 +135,19 @@ class PPOConfig:
                 raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.hidden < 1:
             raise ConfigError(f"hidden must be >= 1, got {self.hidden}")
-        if self.reward == "clip":
+        if self.reach_weight < 0:
+            raise ConfigError(f"reach_weight must be >= 0, got {self.reach_weight}")
+        if self.reward == "none" and self.reach_weight == 0:
+            raise ConfigError("reward none with reach_weight 0 gives PPO nothing to learn: set --reach-weight > 0")
+        if (self.reward == "noise") != (self.noise_sigma > 0) or self.noise_sigma < 0:
+            raise ConfigError(
+                f"noise_sigma must be > 0 with reward noise and 0 otherwise, got {self.noise_sigma} with reward {self.reward}"
+            )
+        if self.reward in ("clip", "clip_progress"):
             model = self.reward_model
             if not model.pretrained and not model.architecture.startswith(("local-dir:", "hf-hub:")):
                 raise ConfigError(
-                    "reward clip needs trained weights: --reward-model.pretrained=local-dir:RUN/export "
+                    f"reward {self.reward} needs trained weights: --reward-model.pretrained=local-dir:RUN/export "
                     "(or a checkpoint file); a randomly initialised model's signal is noise"
                 )
             model.validate()

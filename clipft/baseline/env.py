@@ -5,8 +5,9 @@ of ``cfg.tasks``) over the task count N, the handle and end-effector (hand) posi
 one control step before (the same as now at the first step); the handle's target is not an
 input. The action is MetaWorld's xyz command in [-1, 1] with the gripper held closed (+1),
 exactly what the randomized controller commands through ``SimWorld``, held for ``substeps``
-MetaWorld steps by the same ``MetaWorldScene.step``. The reward is MetaWorld's (or, with
-``reward: clip``, a clipft model's signal), of the state a control step ends in.
+MetaWorld steps by the same ``MetaWorldScene.step``. The reward is MetaWorld's, the sparse
+success reward or nothing (``reward``), of the state a control step ends in; a clipft model's
+reward, noise and the reach term come from ``clipft.baseline.rewards``' wrappers.
 """
 
 from __future__ import annotations
@@ -34,6 +35,11 @@ def policy_inputs(task_number: int, task_count: int, object_now, robot_now, obje
     parts = [np.asarray(part, dtype=np.float64) for part in (object_now, robot_now, object_before, robot_before)]
     task = np.full((*parts[0].shape[:-1], 1), task_number / task_count)
     return np.concatenate([task, *parts], axis=-1).astype(np.float32)
+
+
+def _reach_distance(observation: Observation) -> float:
+    """Hand-to-object distance in metres (of the hand body, obs[0:3], and the object, obs[4:7])."""
+    return float(np.linalg.norm(observation.object_position - observation.robot_position))
 
 
 _BENCHMARKS: dict[tuple[str, int], object] = {}
@@ -72,7 +78,10 @@ class MultiTaskEnv(gym.Env):
         completed: int = 0,
         substeps: int = 1,
         scenes: list[MetaWorldScene] | None = None,
+        reward: str = "metaworld",
     ):
+        """``reward``: metaworld (MetaWorld's shaped reward), sparse (1 on a step that ends in success by
+        the task's rule, else 0) or none (0: another reward is put in its place by a wrapper)."""
         super().__init__()
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (INPUT_SIZE,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
@@ -82,6 +91,7 @@ class MultiTaskEnv(gym.Env):
         self.seed = seed
         self.episode_steps = episode_steps
         self.substeps = substeps
+        self.reward = reward
         self.completed = completed
         """Episodes this environment finished; the next reset starts episode number ``completed``."""
         self.finished: list[dict] = []
@@ -114,7 +124,7 @@ class MultiTaskEnv(gym.Env):
         self._steps, self._return = 0, 0.0
         self._success = self._metaworld_success = False
         self._variation = variation
-        return self._inputs(self._before), {}
+        return self._inputs(self._before), {"reach_distance": _reach_distance(self._before)}
 
     def _inputs(self, observation: Observation) -> np.ndarray:
         return policy_inputs(
@@ -130,14 +140,16 @@ class MultiTaskEnv(gym.Env):
         command = np.clip(np.asarray(action, dtype=np.float64).reshape(3), -1.0, 1.0)
         # one control step: the action held for substeps MetaWorld steps, as SimWorld.act
         observation, info = self._scene.step(np.append(command, GRIPPER_CLOSED), self.substeps)
-        reward = float(info["unscaled_reward"])  # what env.step returned for the last MetaWorld step
+        metaworld = float(info["unscaled_reward"])  # what env.step returned for the last MetaWorld step
         inputs = self._inputs(observation)
         self._before = observation
         self._steps += 1
-        self._return += float(reward)
+        self._return += metaworld
         offset = observation.target_position - observation.object_position
         distance = self.task.success_distance_of(tuple(float(value) for value in offset))
-        self._success |= distance <= self.task.success_distance
+        success = distance <= self.task.success_distance
+        self._success |= success
+        reward = {"metaworld": metaworld, "sparse": float(success)}.get(self.reward, 0.0)
         self._metaworld_success |= bool(info.get("success", False))
         truncated = self._steps >= self.episode_steps
         if truncated:
@@ -145,13 +157,13 @@ class MultiTaskEnv(gym.Env):
             self.finished.append(
                 {
                     "task": self.task.name,
-                    "return": self._return,
+                    "return": self._return,  # MetaWorld's, whatever the learner's reward
                     "success": self._success,
                     "metaworld_success": self._metaworld_success,
                     "final_distance": distance,
                 }
             )
-        return inputs, float(reward), False, truncated, {}
+        return inputs, reward, False, truncated, {"reach_distance": _reach_distance(observation)}
 
     def render(self) -> np.ndarray:
         """The running task's camera image, (H, W, 3) uint8, through ``MetaWorldScene.render``."""
@@ -182,11 +194,11 @@ def make_envs(cfg: PPOConfig, tasks: list[TaskSpec], completed: list[int], check
             completed[index],
             cfg.substeps,
             [scenes[number][index] for number in range(len(tasks))],
+            reward=cfg.reward if cfg.reward in ("metaworld", "sparse") else "none",
         )
         for index in range(cfg.envs)
     ]
-    if cfg.reward == "clip":
-        envs = clip_reward_envs(cfg, envs)
+    envs = reward_envs(cfg, envs)
     vector = DummyVecEnv([lambda env=env: env for env in envs])
     if not cfg.normalize_reward:
         return vector
@@ -195,14 +207,34 @@ def make_envs(cfg: PPOConfig, tasks: list[TaskSpec], completed: list[int], check
     return VecNormalize(vector, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
 
 
-def clip_reward_envs(cfg: PPOConfig, envs: list[MultiTaskEnv]) -> list[gym.Env]:
-    """The environments with the reward of ``cfg.reward_model`` (one model loaded for all of them)."""
-    from clipft.score.api import ProgressModel
-    from clipft.score.reward import ClipReward
+def reward_envs(cfg: PPOConfig, envs: list[MultiTaskEnv]) -> list[gym.Env]:
+    """The environments wrapped for ``cfg.reward`` and ``cfg.reach_weight`` (``clipft.baseline.rewards``):
+    a clip reward with one model loaded for all of them, noise seeded per environment and by its
+    completed episodes (a resumed run draws other noise), the reach term, then the learner's stats."""
+    from clipft.baseline.rewards import NoiseReward, ReachShaping, RewardStats
 
-    first = envs[0].tasks[0]
-    model = ProgressModel(cfg.reward_model, first.t1, first.t2)
-    return [ClipReward(env, model, texts=lambda unwrapped: (unwrapped.task.t1, unwrapped.task.t2)) for env in envs]
+    wrapped: list[gym.Env] = list(envs)
+    if cfg.reward in ("clip", "clip_progress"):
+        from clipft.score.api import ProgressModel
+        from clipft.score.reward import ClipReward
+
+        first = envs[0].tasks[0]
+        model = ProgressModel(cfg.reward_model, first.t1, first.t2)
+        form = "signal" if cfg.reward == "clip" else "progress"
+        wrapped = [
+            ClipReward(
+                env, model, texts=lambda unwrapped: (unwrapped.task.t1, unwrapped.task.t2), form=form, gamma=cfg.gamma
+            )
+            for env in wrapped
+        ]
+    elif cfg.reward == "noise":
+        wrapped = [
+            NoiseReward(env, cfg.noise_sigma, np.random.default_rng((cfg.seed, env.env_index, env.completed)))
+            for env in wrapped
+        ]
+    if cfg.reach_weight > 0:
+        wrapped = [ReachShaping(env, cfg.reach_weight, cfg.gamma) for env in wrapped]
+    return [RewardStats(env) for env in wrapped]
 
 
 def training_envs(env) -> list[MultiTaskEnv]:

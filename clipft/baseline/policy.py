@@ -105,6 +105,7 @@ def build_model(cfg: PPOConfig, env, tasks: list[TaskSpec]) -> PaperPPO:
         "episode_steps": cfg.episode_steps,
         "substeps": cfg.substeps,
         "reward": cfg.reward,
+        "reach_weight": cfg.reach_weight,
     }
     return model
 

@@ -122,6 +122,15 @@ def save_checkpoint(model: PaperPPO, run: Path, state: dict, keep: int) -> Path:
     return write_checkpoint(run, "episode", state["episodes"], write, STATE, json.dumps(state) + "\n", keep)
 
 
+def _reward_stats(finished: list[dict]) -> dict:
+    """Means over an update's episodes of the learner's reward a step (before normalisation) and
+    its spread, and of the model's term (``clipft.baseline.rewards.RewardStats``)."""
+    keys = ("reward_mean", "reward_std", "model_reward_mean", "model_reward_std")
+    return {
+        key: float(np.mean([episode[key] for episode in finished])) for key in keys if finished and key in finished[0]
+    }
+
+
 def _torch_seed(seed: int, episodes: int) -> int:
     return (seed * 1_000_003 + episodes) % (2**31)
 
@@ -188,6 +197,7 @@ def train_ppo(cfg: PPOConfig, progress_factory=None) -> PPOResult:
                 if finished
                 else None,
                 "success_last_100": float(np.mean(recent)) if recent else None,
+                **_reward_stats(finished),
                 "steps_per_s": cfg.update_steps / (end - start),
                 "rollout_steps_per_s": cfg.update_steps / (hook.rollout_end - start),
                 "update_s": end - hook.rollout_end,

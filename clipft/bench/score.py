@@ -9,6 +9,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
 from clipft.bench.common import RateProbe, write_figures
@@ -28,6 +29,75 @@ def synthetic_episode(frames: int, size: int = 224, seed: int = 0) -> np.ndarray
     return episode
 
 
+class _Replay(gym.Env):
+    """A gymnasium environment replaying camera frames (no physics): step k renders ``frames[k]``."""
+
+    metadata = {"render_modes": ["rgb_array"]}
+    render_mode = "rgb_array"
+    observation_space = gym.spaces.Box(0, 1, (1,), np.float32)
+    action_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+    def __init__(self, frames: np.ndarray) -> None:
+        self.frames = frames
+
+    def reset(self, *, seed=None, options=None):
+        self.index = 0
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        self.index += 1
+        return np.zeros(1, np.float32), 0.0, False, self.index == len(self.frames) - 1, {}
+
+    def render(self) -> np.ndarray:
+        return self.frames[self.index]
+
+
+def measure_vector_reward(model, episode: np.ndarray, envs: int, repeats: int) -> dict:
+    """Rewards/s of ``VecClipReward`` over ``envs`` environments replaying ``episode`` (a batched
+    forward of ``envs`` frames a step) beside the encoder-only rate at that batch size; medians of
+    ``repeats`` alternating runs, as ``measure_score``."""
+    import torch
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from clipft.score.reward import RenderFrame, VecClipReward
+
+    vector = VecClipReward(DummyVecEnv([lambda: RenderFrame(_Replay(episode)) for _ in range(envs)]), model)
+    actions = np.zeros((envs, 1), np.float32)
+    steps = len(episode) - 1
+    inputs = model.scorer.model_inputs(np.repeat(episode[:1], envs, axis=0))
+
+    def rewards() -> None:
+        vector.reset()
+        for _ in range(steps):
+            vector.step(actions)
+
+    def encoder_only() -> None:
+        with torch.no_grad():
+            for _ in range(steps + 1):
+                model.scorer.model.encode_image(inputs)
+
+    rewards()  # warm-up
+    encoder, rewarded = [], []
+    for repeat in range(repeats):
+        order = (encoder, encoder_only), (rewarded, rewards)
+        for times, work in order if repeat % 2 == 0 else order[::-1]:
+            times.append(_timed(work))
+    vector.close()
+    return {
+        "vector_envs": envs,
+        "vector_encoder_only_images_per_s": (steps + 1) * envs / float(np.median([wall for wall, _ in encoder])),
+        "vector_rewards_per_s": steps * envs / float(np.median([wall for wall, _ in rewarded])),
+        "vector_over_encoder_only": float(
+            np.median(
+                [
+                    steps * encode[0] / ((steps + 1) * reward[0])
+                    for encode, reward in zip(encoder, rewarded, strict=True)
+                ]
+            )
+        ),
+    }
+
+
 def _timed(work) -> tuple[float, float]:
     """(wall, CPU) seconds of ``work()`` (CPU: this process, every thread)."""
     wall, cpu = time.perf_counter(), time.process_time()
@@ -36,7 +106,7 @@ def _timed(work) -> tuple[float, float]:
 
 
 def measure_score(
-    architecture: str, frames: int, batch_size: int = 64, image_size: int = 224, repeats: int = 3
+    architecture: str, frames: int, batch_size: int = 64, image_size: int = 224, repeats: int = 3, envs: int = 16
 ) -> dict:
     """Scoring speed (frames/s) beside the encoder-only rate of the same model, in one process.
 
@@ -47,7 +117,8 @@ def measure_score(
     median of the repeats' ratios, per wall second and per CPU second (the CPU ratio counts the
     preprocessing thread's work, which the wall ratio hides when a second core is free).
     Command: ``clipft score`` of the same frames as a folder of PNGs (reading and decoding,
-    scoring, writing scores.csv, summary.json and one plot).
+    scoring, writing scores.csv, summary.json and one plot). Vector reward: ``measure_vector_reward``
+    with ``envs`` environments, each replaying the frames.
     """
     import torch
 
@@ -112,6 +183,7 @@ def measure_score(
         "over_encoder_only": float(np.median(wall_ratios)),
         "over_encoder_only_per_cpu_second": float(np.median(cpu_ratios)),
         "command_frames_per_s": command,
+        **measure_vector_reward(model, episode[: max(2, frames // envs)], envs, repeats),
     }
 
 
@@ -132,6 +204,8 @@ class BenchScoreConfig:
     """Torch threads."""
     repeats: int = 3
     """Alternating repeats of encoder-only and scoring (rates and ratio: medians)."""
+    envs: int = 16
+    """Environments of the vector reward (``VecClipReward``: one batched forward of this many frames a step)."""
     json: Path | None = None
     """Also write the figures to this JSON file."""
 
@@ -148,13 +222,16 @@ def bench_score(cfg: BenchScoreConfig) -> int:
     results = []
     for architecture in cfg.architectures.split(","):
         frames = cfg.frames or (512 if architecture.startswith("clipft-tiny") else 64)
-        result = measure_score(architecture, frames, cfg.batch_size, repeats=cfg.repeats)
+        result = measure_score(architecture, frames, cfg.batch_size, repeats=cfg.repeats, envs=cfg.envs)
         results.append(result)
         print(
             f"  {architecture:22s} encoder only {result['encoder_only_images_per_s']:7.1f} images/s   "
             f"scoring {result['scoring_frames_per_s']:7.1f} frames/s ({result['over_encoder_only']:.2f} x, "
             f"{result['over_encoder_only_per_cpu_second']:.2f} x per CPU second, target >= 0.8)   "
-            f"clipft score of PNG files {result['command_frames_per_s']:7.1f} frames/s"
+            f"clipft score of PNG files {result['command_frames_per_s']:7.1f} frames/s\n"
+            f"  {'':22s} vector reward, {cfg.envs} environments: {result['vector_rewards_per_s']:7.1f} rewards/s, "
+            f"encoder only at batch {cfg.envs} {result['vector_encoder_only_images_per_s']:7.1f} images/s "
+            f"({result['vector_over_encoder_only']:.2f} x, target >= 0.8)"
         )
     write_figures(results, cfg.json)
     return 0

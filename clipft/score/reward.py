@@ -7,6 +7,12 @@ change looks like T1 rather than T2). The environment's own reward is kept in
 ``info["env_reward"]`` (for comparison; the learner never sees it). The environment must
 render RGB frames: ``render_mode="rgb_array"``, ``env.render()`` an (H, W, 3) uint8 array.
 
+``form="progress"`` rewards instead the change of a potential (potential-based shaping, Ng et
+al. 1999: it leaves the optimal policies as they are): phi[t] = R1 - R2 of h[t] - h[0], the
+episode's progress against its first frame, and the step's reward gamma phi[t+1] - phi[t]. Over
+an episode it telescopes to the progress of the last frame, so the per-step noise of the signal
+does not add up as it does in a sum of signals.
+
 Example::
 
     env = ClipReward(gymnasium.make("...", render_mode="rgb_array"), ProgressModel(model_config, t1, t2))
@@ -14,20 +20,32 @@ Example::
 ``clipft baseline ppo --reward=clip`` wraps its MetaWorld environments so, rendering each with
 the camera and image size the model's data was collected with, the texts those of the task
 the environment is running.
+
+``VecClipReward`` gives the same rewards to a stable-baselines3 vector of environments, with one
+batched forward a step for all of them: each environment, wrapped in ``RenderFrame``, hands its
+frame over in ``info["frame"]``, and each frame is encoded once.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Literal
 
 import gymnasium as gym
 import numpy as np
+import torch
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from clipft.score.api import ProgressModel
+from clipft.scoring import similarity_difference
+
+FORMS = ("signal", "progress")
 
 
 class ClipReward(gym.Wrapper):
-    """Replaces the reward of each step with the model's R1 - R2 of the frame after it and the one before."""
+    """Replaces the reward of each step with the model's R1 - R2 of the frame after it and the one
+    before (``form="signal"``), or with the change of its progress since the episode's first frame
+    (``form="progress"``)."""
 
     def __init__(
         self,
@@ -35,13 +53,22 @@ class ClipReward(gym.Wrapper):
         model: ProgressModel,
         texts: Callable[[gym.Env], tuple[str, str]] | None = None,
         scale: float = 1.0,
+        form: Literal["signal", "progress"] = "signal",
+        gamma: float = 1.0,
     ) -> None:
         """``texts``: called with the unwrapped environment at every reset for that episode's (T1, T2)
-        (an environment that changes task between episodes); None: the model's own texts."""
+        (an environment that changes task between episodes); None: the model's own texts.
+        ``gamma``: the learner's discount, for the progress form's shaping."""
+        if form not in FORMS:
+            raise ValueError(f"form must be one of {', '.join(FORMS)}, got {form!r}")
+        if not 0 < gamma <= 1:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
         super().__init__(env)
         self.model = model
         self.texts = texts
         self.scale = scale
+        self.form = form
+        self.gamma = gamma
         self._models: dict[tuple[str, str], ProgressModel] = {(model.t1, model.t2): model}
         self._episode_model = model
         self._before = None
@@ -62,13 +89,114 @@ class ClipReward(gym.Wrapper):
             if key not in self._models:
                 self._models[key] = self.model.with_texts(*key)
             self._episode_model = self._models[key]
-        self._before = self._frame_features()
+        self._before = self._first = self._frame_features()
+        self._potential = 0.0  # the first frame's progress against itself
         return observation, info
 
     def step(self, action):
         observation, reward, terminated, truncated, info = self.env.step(action)
         now = self._frame_features()
-        signal = float(self._episode_model.signal_of_features(now, self._before)[0])
+        if self.form == "signal":
+            clip = float(self._episode_model.signal_of_features(now, self._before)[0])
+        else:
+            potential = float(self._episode_model.signal_of_features(now, self._first)[0])
+            clip = self.gamma * potential - self._potential
+            self._potential = potential
         self._before = now
-        info = {**info, "env_reward": reward, "clip_reward": signal}
-        return observation, self.scale * signal, terminated, truncated, info
+        info = {**info, "env_reward": reward, "clip_reward": clip}
+        return observation, self.scale * clip, terminated, truncated, info
+
+
+def _rendered(env: gym.Env) -> np.ndarray:
+    frame = env.render()
+    if not isinstance(frame, np.ndarray) or frame.ndim != 3 or frame.shape[-1] != 3:
+        raise ValueError(
+            f"RenderFrame needs env.render() to return an (H, W, 3) uint8 frame (render_mode='rgb_array'), "
+            f"got {type(frame).__name__} {getattr(frame, 'shape', '')}"
+        )
+    return np.ascontiguousarray(frame, dtype=np.uint8)
+
+
+class RenderFrame(gym.Wrapper):
+    """Puts the frame rendered after every reset and step in ``info["frame"]`` (for ``VecClipReward``:
+    a vector environment resets a finished episode before its wrapper sees the step's frame)."""
+
+    def reset(self, **kwargs):
+        observation, info = self.env.reset(**kwargs)
+        return observation, {**info, "frame": _rendered(self.env)}
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        return observation, reward, terminated, truncated, {**info, "frame": _rendered(self.env)}
+
+
+class VecClipReward(VecEnvWrapper):
+    """``ClipReward`` for a stable-baselines3 VecEnv whose environments are wrapped in ``RenderFrame``:
+    every step's frames encoded in one batch, each environment's previous features kept.
+
+    ``texts``: one (T1, T2) per environment; None: the model's own texts for all. The frame is
+    dropped from ``info`` (``info["clip_reward"]`` and ``info["env_reward"]`` are kept, as
+    ``ClipReward`` keeps them).
+    """
+
+    def __init__(
+        self,
+        venv: VecEnv,
+        model: ProgressModel,
+        texts: list[tuple[str, str]] | None = None,
+        scale: float = 1.0,
+        form: Literal["signal", "progress"] = "signal",
+        gamma: float = 1.0,
+    ) -> None:
+        if form not in FORMS:
+            raise ValueError(f"form must be one of {', '.join(FORMS)}, got {form!r}")
+        if not 0 < gamma <= 1:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        if texts is not None and len(texts) != venv.num_envs:
+            raise ValueError(f"texts: one (T1, T2) per environment, {venv.num_envs}, got {len(texts)}")
+        super().__init__(venv)
+        self.model, self.scale, self.form, self.gamma = model, scale, form, gamma
+        models = {}
+        for pair in texts or [(model.t1, model.t2)] * venv.num_envs:
+            models.setdefault(tuple(pair), model if tuple(pair) == (model.t1, model.t2) else model.with_texts(*pair))
+        self._texts = torch.stack(
+            [models[tuple(pair)].text_features for pair in texts or [(model.t1, model.t2)] * venv.num_envs]
+        )
+
+    def _frames(self, infos) -> torch.Tensor:
+        missing = [index for index, info in enumerate(infos) if "frame" not in info]
+        if missing:
+            raise ValueError(
+                f"VecClipReward: environments {missing} gave no info['frame']; wrap each in clipft.score.reward.RenderFrame"
+            )
+        return self.model.encode(np.stack([info.pop("frame") for info in infos]))
+
+    def reset(self):
+        observation = self.venv.reset()
+        self._before = self._first = self._frames(self.venv.reset_infos)
+        self._potential = torch.zeros(self.num_envs, dtype=torch.float64)
+        return observation
+
+    def step_wait(self):
+        observation, rewards, dones, infos = self.venv.step_wait()
+        now = self._frames(infos)
+        if self.form == "signal":
+            clip = similarity_difference(now, self._before, self._texts).double()
+        else:
+            potential = similarity_difference(now, self._first, self._texts).double()
+            clip = self.gamma * potential - self._potential
+            self._potential = potential
+        self._before = now
+        finished = np.flatnonzero(dones)
+        if len(finished):  # their next step starts from the reset frame
+            features = self._frames([self.venv.reset_infos[index] for index in finished])
+            self._before = self._before.clone()
+            self._before[finished] = features
+            if self.form == "progress":
+                self._first = self._first.clone()
+                self._first[finished] = features
+                self._potential[finished] = 0.0
+        clip = clip.numpy()
+        for index, info in enumerate(infos):
+            info["env_reward"], info["clip_reward"] = float(rewards[index]), float(clip[index])
+        return observation, (self.scale * clip).astype(np.float32), dones, infos

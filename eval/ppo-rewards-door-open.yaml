@@ -1,0 +1,39 @@
+# Run: clipft eval eval/ppo-rewards-door-open.yaml --workers=1   (after the PPO runs of docs/score.md)
+# PPO on each reward form and control, same budget, door-open; the CLIP rewards are recipes/ppo-reward.yaml's model's.
+# 50 trials on MT1 seed 0 (training used seed 1000), the policy's mean action.
+tasks: door-open
+trials: 50
+steps: 100
+seed: 0
+lockstep: 10
+threads: 1
+substeps: 8
+output: outputs/eval/ppo-rewards-door-open
+scorers:
+- name: PPO, MetaWorld's shaped reward
+  kind: ppo
+  policy: outputs/ppo-rewards/door-open/metaworld/policy.zip
+- name: PPO, sparse success
+  kind: ppo
+  policy: outputs/ppo-rewards/door-open/sparse/policy.zip
+- name: PPO, reach term alone
+  kind: ppo
+  policy: outputs/ppo-rewards/door-open/reach/policy.zip
+- name: PPO, noise + reach
+  kind: ppo
+  policy: outputs/ppo-rewards/door-open/noise-reach/policy.zip
+- name: PPO, noise
+  kind: ppo
+  policy: outputs/ppo-rewards/door-open/noise/policy.zip
+- name: PPO, CLIP signal
+  kind: ppo
+  policy: outputs/ppo-rewards/door-open/clip/policy.zip
+- name: PPO, CLIP signal + reach
+  kind: ppo
+  policy: outputs/ppo-rewards/door-open/clip-reach/policy.zip
+- name: PPO, CLIP progress
+  kind: ppo
+  policy: outputs/ppo-rewards/door-open/progress/policy.zip
+- name: PPO, CLIP progress + reach
+  kind: ppo
+  policy: outputs/ppo-rewards/door-open/progress-reach/policy.zip

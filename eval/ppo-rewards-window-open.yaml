@@ -1,0 +1,39 @@
+# Run: clipft eval eval/ppo-rewards-window-open.yaml --workers=1   (after the PPO runs of docs/score.md)
+# PPO on each reward form and control, same budget, window-open; the CLIP rewards are recipes/ppo-reward.yaml's model's.
+# 50 trials on MT1 seed 0 (training used seed 1000), the policy's mean action.
+tasks: window-open
+trials: 50
+steps: 100
+seed: 0
+lockstep: 10
+threads: 1
+substeps: 8
+output: outputs/eval/ppo-rewards-window-open
+scorers:
+- name: PPO, MetaWorld's shaped reward
+  kind: ppo
+  policy: outputs/ppo-rewards/window-open/metaworld/policy.zip
+- name: PPO, sparse success
+  kind: ppo
+  policy: outputs/ppo-rewards/window-open/sparse/policy.zip
+- name: PPO, reach term alone
+  kind: ppo
+  policy: outputs/ppo-rewards/window-open/reach/policy.zip
+- name: PPO, noise + reach
+  kind: ppo
+  policy: outputs/ppo-rewards/window-open/noise-reach/policy.zip
+- name: PPO, noise
+  kind: ppo
+  policy: outputs/ppo-rewards/window-open/noise/policy.zip
+- name: PPO, CLIP signal
+  kind: ppo
+  policy: outputs/ppo-rewards/window-open/clip/policy.zip
+- name: PPO, CLIP signal + reach
+  kind: ppo
+  policy: outputs/ppo-rewards/window-open/clip-reach/policy.zip
+- name: PPO, CLIP progress
+  kind: ppo
+  policy: outputs/ppo-rewards/window-open/progress/policy.zip
+- name: PPO, CLIP progress + reach
+  kind: ppo
+  policy: outputs/ppo-rewards/window-open/progress-reach/policy.zip
