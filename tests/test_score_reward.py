@@ -151,3 +151,31 @@ def test_the_vector_reward_is_clip_reward_in_one_batch(tiny_weights, form):
         assert dones.tolist() == [step % 4 == 3] * 2
     with pytest.raises(ValueError, match="wrap each in clipft.score.reward.RenderFrame"):
         VecClipReward(DummyVecEnv([lambda: Frames(frames[0], tasks[:1])]), model).reset()
+
+
+def test_a_lerobot_reward_model_rewards_a_vector_as_vec_clip_reward(tmp_path):
+    from lerobot.rewards.factory import make_reward_pre_post_processors
+    from stable_baselines3.common.vec_env import DummyVecEnv
+    from test_rewards import build, write_export
+
+    from clipft.score.reward import RenderFrame, VecClipReward, VecRewardModel
+
+    export = write_export(tmp_path / "export")
+    reward_model = build(export)
+    preprocessor, postprocessor = make_reward_pre_post_processors(reward_model.config)
+    frames = np.random.default_rng(3).integers(0, 256, (4, 64, 64, 3), dtype=np.uint8)
+    drawer = TASKS["drawer-open"]
+
+    def vector():
+        return DummyVecEnv([lambda: RenderFrame(Frames(frames, ["drawer-open"]))] * 2)
+
+    lerobot = VecRewardModel(vector(), reward_model, preprocessor, postprocessor)
+    clipft = VecClipReward(
+        vector(), ProgressModel(ModelConfig(architecture=f"local-dir:{export}"), drawer.t1, drawer.t2)
+    )
+    lerobot.reset(), clipft.reset()
+    for _ in range(2 * (len(frames) - 1)):  # across an episode's end
+        _, rewards, _, infos = lerobot.step(np.zeros((2, 1)))
+        np.testing.assert_allclose(rewards, clipft.step(np.zeros((2, 1)))[1], rtol=1e-4, atol=1e-5)
+        assert all(info["env_reward"] == 7.0 and "frame" not in info for info in infos)
+    assert np.abs(rewards).min() > 1e-4

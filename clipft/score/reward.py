@@ -23,7 +23,9 @@ the environment is running.
 
 ``VecClipReward`` gives the same rewards to a stable-baselines3 vector of environments, with one
 batched forward a step for all of them: each environment, wrapped in ``RenderFrame``, hands its
-frame over in ``info["frame"]``, and each frame is encoded once.
+frame over in ``info["frame"]``, and each frame is encoded once. ``VecRewardModel`` does the same
+through LeRobot's reward-model API (``compute_reward`` of a ``lerobot.rewards`` model, clipft's or
+another), for a user who holds the reward model as LeRobot builds it.
 """
 
 from __future__ import annotations
@@ -200,3 +202,58 @@ class VecClipReward(VecEnvWrapper):
         for index, info in enumerate(infos):
             info["env_reward"], info["clip_reward"] = float(rewards[index]), float(clip[index])
         return observation, (self.scale * clip).astype(np.float32), dones, infos
+
+
+class VecRewardModel(VecEnvWrapper):
+    """A LeRobot reward model (``lerobot.rewards``: ``make_reward_model`` and its processors) as the
+    reward of a stable-baselines3 VecEnv whose environments are wrapped in ``RenderFrame``.
+
+    Each step sends one batch ``{image_key: images}`` through ``postprocessor(reward_model.compute_reward(
+    preprocessor(batch)))``, images as LeRobot's datasets give them, floats in [0, 1]: (N, 2, 3, H, W)
+    frame pairs (the frame before, then the frame) for a model whose ``observation_delta_indices``
+    are [-1, 0], as clipft's, else (N, 3, H, W). For clipft's model this is the reward of
+    ``VecClipReward`` (each frame encoded twice: once as the frame, once as the frame before).
+    """
+
+    def __init__(self, venv: VecEnv, reward_model, preprocessor=None, postprocessor=None, image_key: str = "") -> None:
+        super().__init__(venv)
+        config = reward_model.config
+        self.reward_model = reward_model
+        self.preprocessor = preprocessor or (lambda batch: batch)
+        self.postprocessor = postprocessor or (lambda reward: reward)
+        self.image_key = image_key or getattr(config, "image_key", "") or next(iter(config.image_features), "")
+        if not self.image_key:
+            raise ValueError("VecRewardModel: the reward model names no image feature; pass image_key")
+        indices = config.observation_delta_indices
+        if indices not in (None, [-1, 0]):
+            raise ValueError(f"VecRewardModel takes one frame or the pair [-1, 0], not delta indices {indices}")
+        self.pairs = indices == [-1, 0]
+
+    @staticmethod
+    def _images(infos) -> torch.Tensor:
+        missing = [index for index, info in enumerate(infos) if "frame" not in info]
+        if missing:
+            raise ValueError(
+                f"VecRewardModel: environments {missing} gave no info['frame']; wrap each in clipft.score.reward.RenderFrame"
+            )
+        return torch.from_numpy(np.stack([info.pop("frame") for info in infos])).permute(0, 3, 1, 2).float() / 255.0
+
+    def reset(self):
+        observation = self.venv.reset()
+        self._before = self._images(self.venv.reset_infos)
+        return observation
+
+    def step_wait(self):
+        observation, rewards, dones, infos = self.venv.step_wait()
+        now = self._images(infos)
+        images = torch.stack([self._before, now], dim=1) if self.pairs else now
+        with torch.no_grad():
+            reward = self.postprocessor(self.reward_model.compute_reward(self.preprocessor({self.image_key: images})))
+        reward = reward.detach().cpu().double().numpy().reshape(self.num_envs)
+        finished = np.flatnonzero(dones)
+        if len(finished):  # their next step starts from the reset frame
+            now[finished] = self._images([self.venv.reset_infos[index] for index in finished])
+        self._before = now
+        for index, info in enumerate(infos):
+            info["env_reward"], info["model_reward"] = float(rewards[index]), float(reward[index])
+        return observation, reward.astype(np.float32), dones, infos
