@@ -1,6 +1,7 @@
 # Run: clipft eval eval/ppo-rewards-door-open.yaml --workers=1   (after the PPO runs of docs/score.md)
 # PPO on each reward form and control, same budget, door-open; the CLIP rewards are recipes/ppo-reward.yaml's model's.
-# 50 trials on MT1 seed 0 (training used seed 1000), the policy's mean action.
+# 50 trials on MT1 seed 0 (training used seed 1000), the policy's mean action; the last three columns
+# sample the actions as in training (deterministic: false), each trial from its own generator.
 tasks: door-open
 trials: 50
 steps: 100
@@ -31,9 +32,15 @@ scorers:
 - name: PPO, CLIP signal + reach
   kind: ppo
   policy: outputs/ppo-rewards/door-open/clip-reach/policy.zip
-- name: PPO, CLIP progress
+- name: PPO, MetaWorld's shaped reward, sampled
   kind: ppo
-  policy: outputs/ppo-rewards/door-open/progress/policy.zip
-- name: PPO, CLIP progress + reach
+  deterministic: false
+  policy: outputs/ppo-rewards/door-open/metaworld/policy.zip
+- name: PPO, reach term alone, sampled
   kind: ppo
-  policy: outputs/ppo-rewards/door-open/progress-reach/policy.zip
+  deterministic: false
+  policy: outputs/ppo-rewards/door-open/reach/policy.zip
+- name: PPO, CLIP signal + reach, sampled
+  kind: ppo
+  deterministic: false
+  policy: outputs/ppo-rewards/door-open/clip-reach/policy.zip

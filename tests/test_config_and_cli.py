@@ -201,6 +201,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
         "paper-sim.yaml",
         "ppo-rewards-door-open.yaml",
         "ppo-rewards-drawer-open.yaml",
+        "ppo-rewards-plate-slide-side.yaml",
         "ppo-rewards-window-open.yaml",
         "rearrange-sim.yaml",
         "robustness-twins.yaml",
