@@ -147,9 +147,9 @@ def test_the_vector_reward_is_clip_reward_in_one_batch(tiny_weights, form):
             if truncated:
                 env.reset()
         np.testing.assert_allclose(rewards, expected, rtol=1e-4, atol=1e-5)
-        assert all("frame" not in info and info["env_reward"] == 7.0 for info in infos)
+        assert all(info["env_reward"] == 7.0 for info in infos)
         assert dones.tolist() == [step % 4 == 3] * 2
-    with pytest.raises(ValueError, match="wrap each in clipft.score.reward.RenderFrame"):
+    with pytest.raises(ValueError, match="keep no reset_frame; wrap each in clipft.score.reward.RenderFrame"):
         VecClipReward(DummyVecEnv([lambda: Frames(frames[0], tasks[:1])]), model).reset()
 
 
@@ -177,5 +177,5 @@ def test_a_lerobot_reward_model_rewards_a_vector_as_vec_clip_reward(tmp_path):
     for _ in range(2 * (len(frames) - 1)):  # across an episode's end
         _, rewards, _, infos = lerobot.step(np.zeros((2, 1)))
         np.testing.assert_allclose(rewards, clipft.step(np.zeros((2, 1)))[1], rtol=1e-4, atol=1e-5)
-        assert all(info["env_reward"] == 7.0 and "frame" not in info for info in infos)
+        assert all(info["env_reward"] == 7.0 for info in infos)
     assert np.abs(rewards).min() > 1e-4

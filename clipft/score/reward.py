@@ -22,8 +22,8 @@ the camera and image size the model's data was collected with, the texts those o
 the environment is running.
 
 ``VecClipReward`` gives the same rewards to a stable-baselines3 vector of environments, with one
-batched forward a step for all of them: each environment, wrapped in ``RenderFrame``, hands its
-frame over in ``info["frame"]``, and each frame is encoded once. ``VecRewardModel`` does the same
+batched forward a step for all of them: each environment, wrapped in ``RenderFrame``, keeps its
+frame for it, and each frame is encoded once. ``VecRewardModel`` does the same
 through LeRobot's reward-model API (``compute_reward`` of a ``lerobot.rewards`` model, clipft's or
 another), for a user who holds the reward model as LeRobot builds it.
 """
@@ -120,25 +120,42 @@ def _rendered(env: gym.Env) -> np.ndarray:
 
 
 class RenderFrame(gym.Wrapper):
-    """Puts the frame rendered after every reset and step in ``info["frame"]`` (for ``VecClipReward``:
-    a vector environment resets a finished episode before its wrapper sees the step's frame)."""
+    """Keeps the frame rendered after the last step (``step_frame``) and after the last reset
+    (``reset_frame``), for ``VecClipReward``: a vector environment resets a finished episode before
+    its wrapper sees the step's frame. They are read with ``VecEnv.get_attr``, not passed in ``info``,
+    which stable-baselines3's DummyVecEnv deep-copies every step."""
+
+    step_frame: np.ndarray | None = None
+    reset_frame: np.ndarray | None = None
 
     def reset(self, **kwargs):
         observation, info = self.env.reset(**kwargs)
-        return observation, {**info, "frame": _rendered(self.env)}
+        self.reset_frame = _rendered(self.env)
+        return observation, info
 
     def step(self, action):
         observation, reward, terminated, truncated, info = self.env.step(action)
-        return observation, reward, terminated, truncated, {**info, "frame": _rendered(self.env)}
+        self.step_frame = _rendered(self.env)
+        return observation, reward, terminated, truncated, info
+
+
+def _vector_frames(venv: VecEnv, name: str, indices=None, wrapper: str = "VecClipReward") -> np.ndarray:
+    """(N, H, W, 3) frames ``name`` (step_frame or reset_frame) of the environments ``indices`` (all: None)."""
+    try:
+        frames = venv.get_attr(name, indices)
+    except AttributeError:
+        frames = [None]
+    if any(frame is None for frame in frames):
+        raise ValueError(f"{wrapper}: the environments keep no {name}; wrap each in clipft.score.reward.RenderFrame")
+    return np.stack(frames)
 
 
 class VecClipReward(VecEnvWrapper):
     """``ClipReward`` for a stable-baselines3 VecEnv whose environments are wrapped in ``RenderFrame``:
     every step's frames encoded in one batch, each environment's previous features kept.
 
-    ``texts``: one (T1, T2) per environment; None: the model's own texts for all. The frame is
-    dropped from ``info`` (``info["clip_reward"]`` and ``info["env_reward"]`` are kept, as
-    ``ClipReward`` keeps them).
+    ``texts``: one (T1, T2) per environment; None: the model's own texts for all. ``info`` gets
+    ``clip_reward`` and ``env_reward``, as from ``ClipReward``.
     """
 
     def __init__(
@@ -165,23 +182,15 @@ class VecClipReward(VecEnvWrapper):
             [models[tuple(pair)].text_features for pair in texts or [(model.t1, model.t2)] * venv.num_envs]
         )
 
-    def _frames(self, infos) -> torch.Tensor:
-        missing = [index for index, info in enumerate(infos) if "frame" not in info]
-        if missing:
-            raise ValueError(
-                f"VecClipReward: environments {missing} gave no info['frame']; wrap each in clipft.score.reward.RenderFrame"
-            )
-        return self.model.encode(np.stack([info.pop("frame") for info in infos]))
-
     def reset(self):
         observation = self.venv.reset()
-        self._before = self._first = self._frames(self.venv.reset_infos)
+        self._before = self._first = self.model.encode(_vector_frames(self.venv, "reset_frame"))
         self._potential = torch.zeros(self.num_envs, dtype=torch.float64)
         return observation
 
     def step_wait(self):
         observation, rewards, dones, infos = self.venv.step_wait()
-        now = self._frames(infos)
+        now = self.model.encode(_vector_frames(self.venv, "step_frame"))
         if self.form == "signal":
             clip = similarity_difference(now, self._before, self._texts).double()
         else:
@@ -191,7 +200,7 @@ class VecClipReward(VecEnvWrapper):
         self._before = now
         finished = np.flatnonzero(dones)
         if len(finished):  # their next step starts from the reset frame
-            features = self._frames([self.venv.reset_infos[index] for index in finished])
+            features = self.model.encode(_vector_frames(self.venv, "reset_frame", finished.tolist()))
             self._before = self._before.clone()
             self._before[finished] = features
             if self.form == "progress":
@@ -229,30 +238,25 @@ class VecRewardModel(VecEnvWrapper):
             raise ValueError(f"VecRewardModel takes one frame or the pair [-1, 0], not delta indices {indices}")
         self.pairs = indices == [-1, 0]
 
-    @staticmethod
-    def _images(infos) -> torch.Tensor:
-        missing = [index for index, info in enumerate(infos) if "frame" not in info]
-        if missing:
-            raise ValueError(
-                f"VecRewardModel: environments {missing} gave no info['frame']; wrap each in clipft.score.reward.RenderFrame"
-            )
-        return torch.from_numpy(np.stack([info.pop("frame") for info in infos])).permute(0, 3, 1, 2).float() / 255.0
+    def _images(self, name: str, indices=None) -> torch.Tensor:
+        frames = _vector_frames(self.venv, name, indices, "VecRewardModel")
+        return torch.from_numpy(frames).permute(0, 3, 1, 2).float() / 255.0
 
     def reset(self):
         observation = self.venv.reset()
-        self._before = self._images(self.venv.reset_infos)
+        self._before = self._images("reset_frame")
         return observation
 
     def step_wait(self):
         observation, rewards, dones, infos = self.venv.step_wait()
-        now = self._images(infos)
+        now = self._images("step_frame")
         images = torch.stack([self._before, now], dim=1) if self.pairs else now
         with torch.no_grad():
             reward = self.postprocessor(self.reward_model.compute_reward(self.preprocessor({self.image_key: images})))
         reward = reward.detach().cpu().double().numpy().reshape(self.num_envs)
         finished = np.flatnonzero(dones)
         if len(finished):  # their next step starts from the reset frame
-            now[finished] = self._images([self.venv.reset_infos[index] for index in finished])
+            now[finished] = self._images("reset_frame", finished.tolist())
         self._before = now
         for index, info in enumerate(infos):
             info["env_reward"], info["model_reward"] = float(rewards[index]), float(reward[index])
