@@ -199,6 +199,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
         "demo.yaml",
         "direction.yaml",
         "paper-sim.yaml",
+        "ppo-rewards-door-open-1200.yaml",
         "ppo-rewards-door-open.yaml",
         "ppo-rewards-drawer-open.yaml",
         "ppo-rewards-plate-slide-side.yaml",
