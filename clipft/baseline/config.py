@@ -143,7 +143,7 @@ class PPOConfig:
             raise ConfigError(
                 f"noise_sigma must be > 0 with reward noise and 0 otherwise, got {self.noise_sigma} with reward {self.reward}"
             )
-        if self.reward in ("clip", "clip_progress"):
+        if self.uses_model:
             model = self.reward_model
             if not model.pretrained and not model.architecture.startswith(("local-dir:", "hf-hub:")):
                 raise ConfigError(
@@ -153,6 +153,11 @@ class PPOConfig:
             model.validate()
             if not 32 <= self.reward_image_size <= 1024:
                 raise ConfigError(f"reward_image_size must be between 32 and 1024 pixels, got {self.reward_image_size}")
+
+    @property
+    def uses_model(self) -> bool:
+        """Whether the reward is a clipft model's (clip, clip_progress): frames rendered and encoded each step."""
+        return self.reward in ("clip", "clip_progress")
 
     @property
     def minibatch_size(self) -> int:

@@ -214,7 +214,7 @@ def reward_envs(cfg: PPOConfig, envs: list[MultiTaskEnv]) -> list[gym.Env]:
     from clipft.baseline.rewards import NoiseReward, ReachShaping, RewardStats
 
     wrapped: list[gym.Env] = list(envs)
-    if cfg.reward in ("clip", "clip_progress"):
+    if cfg.uses_model:
         from clipft.score.api import ProgressModel
         from clipft.score.reward import ClipReward
 

@@ -44,6 +44,24 @@ from clipft.scoring import similarity_difference
 FORMS = ("signal", "progress")
 
 
+def _check_form(form: str, gamma: float) -> None:
+    if form not in FORMS:
+        raise ValueError(f"form must be one of {', '.join(FORMS)}, got {form!r}")
+    if not 0 < gamma <= 1:
+        raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+
+
+def _rendered(env: gym.Env, wrapper: str) -> np.ndarray:
+    """``env.render()`` as an (H, W, 3) uint8 array; anything else is one clear error naming ``wrapper``."""
+    frame = env.render()
+    if not isinstance(frame, np.ndarray) or frame.ndim != 3 or frame.shape[-1] != 3:
+        raise ValueError(
+            f"{wrapper} needs env.render() to return an (H, W, 3) uint8 frame (render_mode='rgb_array'), "
+            f"got {type(frame).__name__} {getattr(frame, 'shape', '')}"
+        )
+    return np.ascontiguousarray(frame, dtype=np.uint8)
+
+
 class ClipReward(gym.Wrapper):
     """Replaces the reward of each step with the model's R1 - R2 of the frame after it and the one
     before (``form="signal"``), or with the change of its progress since the episode's first frame
@@ -61,10 +79,7 @@ class ClipReward(gym.Wrapper):
         """``texts``: called with the unwrapped environment at every reset for that episode's (T1, T2)
         (an environment that changes task between episodes); None: the model's own texts.
         ``gamma``: the learner's discount, for the progress form's shaping."""
-        if form not in FORMS:
-            raise ValueError(f"form must be one of {', '.join(FORMS)}, got {form!r}")
-        if not 0 < gamma <= 1:
-            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        _check_form(form, gamma)
         super().__init__(env)
         self.model = model
         self.texts = texts
@@ -76,13 +91,7 @@ class ClipReward(gym.Wrapper):
         self._before = None
 
     def _frame_features(self):
-        frame = self.env.render()
-        if not isinstance(frame, np.ndarray) or frame.ndim != 3 or frame.shape[-1] != 3:
-            raise ValueError(
-                f"ClipReward needs env.render() to return an (H, W, 3) uint8 frame (render_mode='rgb_array'), "
-                f"got {type(frame).__name__} {getattr(frame, 'shape', '')}"
-            )
-        return self._episode_model.encode(np.ascontiguousarray(frame, dtype=np.uint8)[None])
+        return self._episode_model.encode(_rendered(self.env, "ClipReward")[None])
 
     def reset(self, **kwargs):
         observation, info = self.env.reset(**kwargs)
@@ -109,16 +118,6 @@ class ClipReward(gym.Wrapper):
         return observation, self.scale * clip, terminated, truncated, info
 
 
-def _rendered(env: gym.Env) -> np.ndarray:
-    frame = env.render()
-    if not isinstance(frame, np.ndarray) or frame.ndim != 3 or frame.shape[-1] != 3:
-        raise ValueError(
-            f"RenderFrame needs env.render() to return an (H, W, 3) uint8 frame (render_mode='rgb_array'), "
-            f"got {type(frame).__name__} {getattr(frame, 'shape', '')}"
-        )
-    return np.ascontiguousarray(frame, dtype=np.uint8)
-
-
 class RenderFrame(gym.Wrapper):
     """Keeps the frame rendered after the last step (``step_frame``) and after the last reset
     (``reset_frame``), for ``VecClipReward``: a vector environment resets a finished episode before
@@ -130,12 +129,12 @@ class RenderFrame(gym.Wrapper):
 
     def reset(self, **kwargs):
         observation, info = self.env.reset(**kwargs)
-        self.reset_frame = _rendered(self.env)
+        self.reset_frame = _rendered(self.env, "RenderFrame")
         return observation, info
 
     def step(self, action):
         observation, reward, terminated, truncated, info = self.env.step(action)
-        self.step_frame = _rendered(self.env)
+        self.step_frame = _rendered(self.env, "RenderFrame")
         return observation, reward, terminated, truncated, info
 
 
@@ -167,20 +166,17 @@ class VecClipReward(VecEnvWrapper):
         form: Literal["signal", "progress"] = "signal",
         gamma: float = 1.0,
     ) -> None:
-        if form not in FORMS:
-            raise ValueError(f"form must be one of {', '.join(FORMS)}, got {form!r}")
-        if not 0 < gamma <= 1:
-            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        _check_form(form, gamma)
         if texts is not None and len(texts) != venv.num_envs:
             raise ValueError(f"texts: one (T1, T2) per environment, {venv.num_envs}, got {len(texts)}")
         super().__init__(venv)
         self.model, self.scale, self.form, self.gamma = model, scale, form, gamma
-        models = {}
-        for pair in texts or [(model.t1, model.t2)] * venv.num_envs:
-            models.setdefault(tuple(pair), model if tuple(pair) == (model.t1, model.t2) else model.with_texts(*pair))
-        self._texts = torch.stack(
-            [models[tuple(pair)].text_features for pair in texts or [(model.t1, model.t2)] * venv.num_envs]
-        )
+        pairs = [tuple(pair) for pair in texts] if texts is not None else [(model.t1, model.t2)] * venv.num_envs
+        features = {(model.t1, model.t2): model.text_features}  # each pair's texts encoded once
+        for pair in pairs:
+            if pair not in features:
+                features[pair] = model.with_texts(*pair).text_features
+        self._texts = torch.stack([features[pair] for pair in pairs])  # (N, 2, E)
 
     def reset(self):
         observation = self.venv.reset()
@@ -201,10 +197,8 @@ class VecClipReward(VecEnvWrapper):
         finished = np.flatnonzero(dones)
         if len(finished):  # their next step starts from the reset frame
             features = self.model.encode(_vector_frames(self.venv, "reset_frame", finished.tolist()))
-            self._before = self._before.clone()
-            self._before[finished] = features
+            self._before[finished] = features  # now's tensor: _first never is (a step reassigns _before)
             if self.form == "progress":
-                self._first = self._first.clone()
                 self._first[finished] = features
                 self._potential[finished] = 0.0
         clip = clip.numpy()
