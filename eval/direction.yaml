@@ -14,6 +14,11 @@ output: outputs/eval/direction
 scorers:
 - name: Goal
   kind: goal
+# the best a scalar signal can do: the oracle's exact decrease of the squared distance, one numerator for every
+# axis, as a CLIP scorer's R1 - R2 is (the paper's Goal has one per axis)
+- name: Goal (scalar)
+  kind: goal
+  goal_signal: scalar
 - name: No signal
   kind: none
 - name: noise 1e-4

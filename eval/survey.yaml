@@ -19,6 +19,12 @@ scorers:
   kind: goal
   c: 0.2
   alpha: 1.0
+# the best a scalar signal can do (one numerator for every axis, as a CLIP scorer's R1 - R2)
+- name: Goal (scalar)
+  kind: goal
+  goal_signal: scalar
+  c: 0.2
+  alpha: 1.0
 - name: No signal
   kind: none
   c: 0.2
