@@ -20,7 +20,7 @@ from clipft.models import ModelConfig
 from clipft.sim.perturb import PerturbationConfig
 from clipft.tasks import TaskSpec
 
-COLUMN_CONTROLLER_FIELDS = ("c", "alpha", "random_sign", "signal_radius", "sign_steps")
+COLUMN_CONTROLLER_FIELDS = ("c", "alpha", "random_sign", "signal_radius", "sign_steps", "probe_one_axis")
 """The controller fields a column can set for itself (``follow`` is applied first, before the task's gains)."""
 
 
@@ -58,6 +58,9 @@ class ScorerConfig:
     sign_steps: bool | None = None
     """This column's controller.sign_steps (not the paper's: gradient moves of alpha sign(dV) per axis),
     overriding the suite's and the task's (None: those)."""
+    probe_one_axis: bool | None = None
+    """This column's controller.probe_one_axis (not the paper's: random moves along one axis, gradient
+    moves along the axis probed), overriding the suite's and the task's (None: those)."""
     goal_signal: Literal["per_axis", "scalar"] | None = None
     """For kind goal: the oracle's form, overriding the task's (None: the task's): per_axis (the paper's
     eq.) or scalar (the decrease of the whole squared distance, one number for every input, as a CLIP
@@ -167,7 +170,8 @@ def check_column_policies(scorers: list[ScorerConfig], task_names: list[str], su
 def column_controller(controller: ControllerConfig, scorer: ScorerConfig, task: TaskSpec | None = None):
     """``controller`` (a suite's or a run's) with the column's ``follow``, then the task's own gains where
     it left a field at its default (e.g. c = 0.02 for box-rearrangement; with follow, the task's follow
-    gains), then the column's ``c``, ``alpha``, ``random_sign``, ``signal_radius`` and ``sign_steps``."""
+    gains), then the column's ``c``, ``alpha``, ``random_sign``, ``signal_radius``, ``sign_steps`` and
+    ``probe_one_axis``."""
     if scorer.follow is not None:
         controller = dataclasses.replace(controller, follow=scorer.follow)
     if task is not None and task.controller_defaults:

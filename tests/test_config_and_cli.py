@@ -197,6 +197,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
     assert [path.name for path in suites] == [
         "box-ceiling.yaml",
         "demo.yaml",
+        "direction-one-axis.yaml",
         "direction-scalar.yaml",
         "direction.yaml",
         "paper-sim.yaml",

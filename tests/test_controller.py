@@ -264,3 +264,31 @@ def test_follow_reaches_the_goal_in_the_fake_world_and_fails_flipped():
 
     assert np.all(run(+1.0)[0] < 0.02)
     assert np.all(run(-1.0)[1] > 0.2)
+
+
+def test_probe_one_axis_moves_one_axis_and_steps_along_the_axis_it_probed():
+    control = controller(approach=False, probe_one_axis=True)
+    control.reset(np.zeros((1, 3)), np.zeros((1, 3)))
+    probe = control.step(np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))  # t = 1: random, one axis
+    assert sorted(np.abs(probe[0]).tolist()) == [0.0, 0.0, 0.2]
+    axis = int(np.flatnonzero(probe[0])[0])
+    robot = np.full((1, 3), 0.003)  # the arm drifted a little on the axes it was not told to move
+    robot[0, axis] = 0.01 * np.sign(probe[0, axis])
+    command = control.step(np.array([0.001]), robot, np.zeros((1, 3)))  # t = 2: gradient
+    assert np.flatnonzero(command[0]).tolist() == [axis]
+    dv = np.clip(0.001 / robot[0, axis], -control.limits[axis], control.limits[axis])
+    np.testing.assert_allclose(command[0, axis], dv / (np.sqrt(0.5 * dv**2) + 1e-8))
+
+
+def test_probe_one_axis_draws_from_each_trials_generator_and_reaches_the_fake_goal():
+    def first_moves(trials, rngs):
+        control = RandomizedController(ControllerConfig(approach=False, probe_one_axis=True), trials, rngs)
+        control.reset(np.zeros((trials, 3)), np.zeros((trials, 3)))
+        return control.step(np.zeros(trials), np.zeros((trials, 3)), np.zeros((trials, 3)))
+
+    alone = first_moves(1, [np.random.default_rng(7)])
+    together = first_moves(2, [np.random.default_rng(3), np.random.default_rng(7)])
+    np.testing.assert_array_equal(alone[0], together[1])
+    assert np.count_nonzero(together, axis=1).tolist() == [1, 1]
+    assert np.all(run_fake(+1.0, steps=1200, probe_one_axis=True) < 0.03)
+    assert np.all(run_fake(-1.0, steps=1200, probe_one_axis=True) > 0.2)

@@ -69,6 +69,11 @@ class ControllerConfig:
     divided by the commanded move instead of the measured one: an axis on which the probe was stopped
     (by a wall, by the yellow box) still gets a step, back out of the contact where the signal says
     the probe hurt. With follow, a step the signal reads as helping is repeated."""
+    probe_one_axis: bool = False
+    """Not the paper's: each random move is +-c along one axis drawn at random (the others still), and
+    the next gradient move steps along that axis alone. A scalar signal (a CLIP scorer's R1 - R2, the
+    same numerator for every axis) then scores the one axis that moved, where the paper's move of all
+    axes at once gives every axis an estimate as large, whichever moved the object."""
     random_moves: bool = True
     """Alternate random and gradient moves (off: gradient moves only, estimated from the last move)."""
     min_displacement: float = 1e-9
@@ -158,6 +163,16 @@ class RandomizedController:
             signs[row] = self.rng[row].choice([-1.0, 1.0], size=width)
         return signs
 
+    def _one_axis(self, rows: np.ndarray) -> np.ndarray:
+        """(K, 3) one-hot of an axis drawn per trial in ``rows`` (drawn as ``_signs`` draws)."""
+        if isinstance(self.rng, np.random.Generator):
+            axes = self.rng.integers(3, size=self.trials)
+        else:
+            axes = np.zeros(self.trials, dtype=int)
+            for row in np.flatnonzero(rows):
+                axes[row] = self.rng[row].integers(3)
+        return np.eye(3)[axes]
+
     def _approach_targets(self, robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
         """x_o, or x_o + [0, 0, lift] for stuck trials (eq. des-pos)."""
         config = self.config
@@ -203,6 +218,8 @@ class RandomizedController:
         self.robot_history.append(robot.copy())
         self.step_index += 1
         dv = self.gradient(signal, robot, obj)
+        if config.probe_one_axis:  # only the axis the last move probed has an estimate
+            dv = dv * (self.last_command != 0)
         self.last_dv = dv
         random_rows = self.random_next.copy()
         follow_rows = np.zeros(self.trials, dtype=bool)
@@ -222,6 +239,8 @@ class RandomizedController:
             command = np.where(gradient_rows[:, None], step, command)
         if random_rows.any():
             moves = config.c * self._signs(random_rows, 3)
+            if config.probe_one_axis:
+                moves = moves * self._one_axis(random_rows)
             command = np.where(random_rows[:, None], moves, command)
         command = np.where(follow_rows[:, None], self.last_command, command)
         self.last_move_random = random_rows
