@@ -209,6 +209,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
         "rearrange-sim.yaml",
         "robustness-twins.yaml",
         "robustness.yaml",
+        "survey-one-axis.yaml",
         "survey.yaml",
         "table4.yaml",
         "tiny-finetune.yaml",
