@@ -152,26 +152,25 @@ class RandomizedController:
         """Per trial: whether the last command repeated a gradient move (``follow``)."""
         self.last_command = np.zeros((self.trials, 3))
 
-    def _signs(self, rows: np.ndarray, width: int) -> np.ndarray:
-        """(K, width) random +-1 for the trials in ``rows`` (0 elsewhere). One Generator draws for every
-        trial; with one per trial, only the rows' generators draw, so a trial's draws do not depend on
-        which other trials share its batch."""
+    def _draw(self, rows: np.ndarray, shape: tuple[int, ...], draw) -> np.ndarray:
+        """(K, *shape) values of ``draw(generator, size)`` for the trials in ``rows`` (0 elsewhere). One
+        Generator draws for every trial; with one per trial, only the rows' generators draw, so a trial's
+        draws do not depend on which other trials share its batch."""
         if isinstance(self.rng, np.random.Generator):
-            return self.rng.choice([-1.0, 1.0], size=(self.trials, width))
-        signs = np.zeros((self.trials, width))
+            return draw(self.rng, (self.trials, *shape))
+        values = np.zeros((self.trials, *shape))
         for row in np.flatnonzero(rows):
-            signs[row] = self.rng[row].choice([-1.0, 1.0], size=width)
-        return signs
+            values[row] = draw(self.rng[row], shape)
+        return values
+
+    def _signs(self, rows: np.ndarray, width: int) -> np.ndarray:
+        """(K, width) random +-1 for the trials in ``rows`` (0 elsewhere)."""
+        return self._draw(rows, (width,), lambda generator, size: generator.choice([-1.0, 1.0], size=size))
 
     def _one_axis(self, rows: np.ndarray) -> np.ndarray:
-        """(K, 3) one-hot of an axis drawn per trial in ``rows`` (drawn as ``_signs`` draws)."""
-        if isinstance(self.rng, np.random.Generator):
-            axes = self.rng.integers(3, size=self.trials)
-        else:
-            axes = np.zeros(self.trials, dtype=int)
-            for row in np.flatnonzero(rows):
-                axes[row] = self.rng[row].integers(3)
-        return np.eye(3)[axes]
+        """(K, 3) one-hot of an axis drawn per trial in ``rows`` (the first axis elsewhere)."""
+        axes = self._draw(rows, (), lambda generator, size: generator.integers(3, size=size))
+        return np.eye(3)[axes.astype(int)]
 
     def _approach_targets(self, robot: np.ndarray, obj: np.ndarray) -> np.ndarray:
         """x_o, or x_o + [0, 0, lift] for stuck trials (eq. des-pos)."""
