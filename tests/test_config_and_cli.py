@@ -58,6 +58,21 @@ def test_view_flags_parse_from_the_command_line():
     assert CollectConfig().stored_size() == 224
 
 
+def test_a_cards_reproduce_flags_rebuild_the_specs_rollouts():
+    """The card's reproduce line carries a spec's non-default episode steps and behaviour knobs."""
+    import shlex
+
+    from clipft.collect.card import behaviour_flags
+
+    spec = _parse_config(CollectConfig, [str(REPO / "datasets" / "rearrange.yaml")])
+    recorded = dataclasses.asdict(spec)
+    flags = behaviour_flags(recorded)
+    assert "--episode-steps 30" in flags and "--behaviour.end-tolerance 0.03" in flags
+    rebuilt = _parse_config(CollectConfig, shlex.split(flags))
+    assert (rebuilt.episode_steps, rebuilt.behaviour) == (spec.episode_steps, spec.behaviour)
+    assert behaviour_flags(dataclasses.asdict(CollectConfig())) == ""
+
+
 def test_unwritable_output_is_an_error(tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder")

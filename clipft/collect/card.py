@@ -68,6 +68,7 @@ def dataset_description(root: Path, meta: DatasetMeta, total_frames: int, total_
     if meta.view_size:
         view_flags = f" --view-size {meta.view_size}" + (f" --view-crop '{meta.view_crop}'" if meta.view_crop else "")
     perturbation_flags = "".join(f" --perturbation.{kind} {level}" for kind, level in meta.perturbation.items())
+    perturbation_flags += behaviour_flags(meta.config)
     spread = coverage_of(samples)
     template = jinja2.Environment(keep_trailing_newline=True).from_string(DATASET_TEMPLATE.read_text())
     return template.render(
@@ -101,6 +102,25 @@ def dataset_description(root: Path, meta: DatasetMeta, total_frames: int, total_
         perturbation=meta.describe_perturbation(),
         perturbation_flags=perturbation_flags,
     )
+
+
+def behaviour_flags(config: dict) -> str:
+    """The flags of the recorded collection config's episode steps and behaviour knobs that differ from
+    the defaults, so the card's reproduce line rebuilds the same rollouts (e.g. datasets/rearrange.yaml's
+    30-step rollouts that reverse within 3 cm)."""
+    from dataclasses import asdict
+
+    from clipft.collect.config import BehaviourConfig, CollectConfig
+
+    flags = ""
+    steps = config.get("episode_steps")
+    if steps is not None and steps != CollectConfig.episode_steps:
+        flags += f" --episode-steps {steps}"
+    defaults = asdict(BehaviourConfig())
+    for name, value in sorted((config.get("behaviour") or {}).items()):
+        if name in defaults and value != defaults[name]:
+            flags += f" --behaviour.{name.replace('_', '-')} {value}"
+    return flags
 
 
 def card_tags(meta: DatasetMeta) -> list[str]:
