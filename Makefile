@@ -65,4 +65,4 @@ format: install
 	$(VENV)/bin/ruff check --fix clipft tests
 
 clean:
-	rm -rf outputs/demo .pytest_cache
+	rm -rf outputs/demo outputs/demo-box .pytest_cache

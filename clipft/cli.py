@@ -398,8 +398,7 @@ def _baseline(argv: list[str]) -> int:
 def _demo(argv: list[str]) -> int:
     from clipft.demo import DemoConfig, run_demo
 
-    _parse_config(DemoConfig, argv)
-    return run_demo(main)
+    return run_demo(main, _parse_config(DemoConfig, argv))
 
 
 def _merge_eval(argv: list[str]) -> int:

@@ -1,11 +1,13 @@
 """``clipft demo``: the whole pipeline on an embedded default, each stage resumable.
 
-collect (drawer-open, 3,000 samples) -> collect a held-out set (other MT1 seed) -> record the
-controller's own moves and a held-out set of them -> train the tiny model for a few minutes, its
-R1 - R2 driven to 0 on moves of the arm alone (tie pairs) -> evaluate it with the paper's
-controller beside the Goal oracle, the signal-free controller and its own signal with a random
-sign, printing the success, text accuracy and move signal tables. Every stage runs with
-``--resume``, so an interrupted demo continues where it stopped and a finished one only reprints.
+The default (``--task box-rearrangement``): collect the box twin's 4,000 samples -> a held-out set
+(another seed) -> train the tiny model from scratch for a few minutes -> evaluate it with the paper's
+controller beside the Goal oracle, the signal-free controller, its own signal with a random sign and
+noise: a task where the signal's sign is what moves the box, so the model's lead over its random
+sign shows what the fine-tuning is worth. ``--task drawer-open``: the earlier MetaWorld demo
+(3,000 samples, the controller's own moves and tie pairs), whose outputs docs/score.md uses; there
+a signal's size, not its sign, does the task. Every stage runs with ``--resume``, so an interrupted
+demo continues where it stopped and a finished one only reprints.
 """
 
 from __future__ import annotations
@@ -14,7 +16,26 @@ import time
 from dataclasses import dataclass
 from importlib import resources
 
-STAGES = (
+from clipft.errors import ConfigError
+
+BOX_STAGES = (
+    ("collect the training data (the box twin, 4,000 samples)", ["collect", "{datasets}/demo-box.yaml", "--resume"]),
+    (
+        "collect held-out data (seed 2000: other starts)",
+        [
+            "collect",
+            "{datasets}/demo-box.yaml",
+            "--resume",
+            "--seed=2000",
+            "--samples=400",
+            "--output=outputs/demo-box/heldout",
+        ],
+    ),
+    ("train the tiny model from scratch", ["train", "{recipes}/demo-box.yaml", "--resume"]),
+    ("evaluate: success (Table 7) and text accuracy (Table 8)", ["eval", "{eval}/demo-box.yaml", "--resume"]),
+)
+
+DRAWER_STAGES = (
     ("collect the training data", ["collect", "{datasets}/demo.yaml", "--resume"]),
     (
         "collect held-out data (MT1 seed 2000: other variations)",
@@ -39,14 +60,22 @@ STAGES = (
     ("evaluate: success (Table 4) and text accuracy (Table 5)", ["eval", "{eval}/demo.yaml", "--resume"]),
 )
 
+DEMOS = {"box-rearrangement": (BOX_STAGES, "outputs/demo-box"), "drawer-open": (DRAWER_STAGES, "outputs/demo")}
+"""Each demo's stages and where its outputs go."""
+
 
 def spec_folders() -> dict[str, str]:
-    """The repository's datasets/, recipes/ and eval/ folders (the demo's YAML files)."""
+    """The repository's datasets/, recipes/ and eval/ folders (the demos' YAML files)."""
     from pathlib import Path
 
     root = Path(str(resources.files("clipft"))).parent
     folders = {name: root / name for name in ("datasets", "recipes", "eval")}
-    missing = [str(folder / "demo.yaml") for folder in folders.values() if not (folder / "demo.yaml").is_file()]
+    missing = [
+        str(folder / spec)
+        for folder in folders.values()
+        for spec in ("demo.yaml", "demo-box.yaml")
+        if not (folder / spec).is_file()
+    ]
     if missing:
         raise FileNotFoundError(
             f"the demo's specs are missing ({', '.join(missing)}); run clipft demo from a clone of the repository"
@@ -56,24 +85,36 @@ def spec_folders() -> dict[str, str]:
 
 @dataclass
 class DemoConfig:
-    """The whole pipeline on a small default: collect, record moves, train the tiny model, evaluate.
+    """The whole pipeline on a small default: collect, train the tiny model, evaluate.
 
-    It has no options: it runs datasets/demo.yaml, recipes/demo.yaml and eval/demo.yaml, and run
-    again it continues where it stopped.
+    It runs datasets/demo-box.yaml, recipes/demo-box.yaml and eval/demo-box.yaml (the box twin), or with
+    --task drawer-open datasets/demo.yaml, the moves, recipes/demo.yaml and eval/demo.yaml; run again it
+    continues where it stopped.
 
     Example: clipft demo
     """
 
+    task: str = "box-rearrangement"
+    """box-rearrangement (the default: the sign of the signal moves the box) or drawer-open (the earlier
+    MetaWorld demo, outputs in outputs/demo, which docs/score.md's examples use)."""
 
-def run_demo(main) -> int:
+    def validate(self) -> None:
+        if self.task not in DEMOS:
+            raise ConfigError(f"--task must be one of {', '.join(DEMOS)}, got {self.task!r}")
+
+
+def run_demo(main, config: DemoConfig | None = None) -> int:
+    config = config or DemoConfig()
+    config.validate()
+    stages, outputs = DEMOS[config.task]
     folders = spec_folders()
     start = time.perf_counter()
-    for number, (title, template) in enumerate(STAGES, 1):
+    for number, (title, template) in enumerate(stages, 1):
         argv = [part.format(**folders) for part in template]
-        print(f"\n== demo {number}/{len(STAGES)}: {title}\n$ clipft {' '.join(argv)}", flush=True)
+        print(f"\n== demo {number}/{len(stages)}: {title}\n$ clipft {' '.join(argv)}", flush=True)
         code = main(argv)
         if code != 0:
             print(f"demo stopped at stage {number} (exit {code}); run it again to continue")
             return code
-    print(f"\ndemo finished in {(time.perf_counter() - start) / 60:.1f} min; outputs in outputs/demo")
+    print(f"\ndemo finished in {(time.perf_counter() - start) / 60:.1f} min; outputs in {outputs}")
     return 0

@@ -1,4 +1,4 @@
-# Run: clipft collect-moves datasets/demo-moves-heldout.yaml --resume   (part of `clipft demo`)
+# Run: clipft collect-moves datasets/demo-moves-heldout.yaml --resume   (part of `clipft demo --task drawer-open`)
 # Held-out controller moves on drawer-open (MT1 seed 4000) for the move signal measure.
 task: drawer-open
 trials: 5

@@ -1,4 +1,4 @@
-# Run: clipft collect-moves datasets/demo-moves-model.yaml --resume   (after `clipft demo`)
+# Run: clipft collect-moves datasets/demo-moves-model.yaml --resume   (after `clipft demo --task drawer-open`)
 # Held-out moves of a model-driven controller: the demo's model with the paper's controller on
 # drawer-open, MT1 seed 4000, 5 trials x 400 steps. The move signal measure predicts closed-loop
 # success on such moves, not on Goal and no-signal ones (docs/results.md); score a model on them

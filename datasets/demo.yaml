@@ -1,4 +1,4 @@
-# Run: clipft collect datasets/demo.yaml --resume   (part of `clipft demo` / `make demo`)
+# Run: clipft collect datasets/demo.yaml --resume   (part of `clipft demo --task drawer-open`)
 # A small drawer-open dataset for the demo pipeline (~1 min here).
 task: drawer-open
 samples: 3000

@@ -1,4 +1,4 @@
-# Run: clipft eval eval/demo.yaml --resume   (part of `clipft demo` / `make demo`)
+# Run: clipft eval eval/demo.yaml --resume   (part of `clipft demo --task drawer-open`)
 # The demo's tiny model driving the paper's controller (no gate, no follow) beside the Goal oracle,
 # the signal-free controller, the model's signal with a random sign (its size kept) and noise of 1e-4, 10
 # drawer-open trials on MT1 seed 0 (held out from every dataset);

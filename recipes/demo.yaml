@@ -1,4 +1,4 @@
-# Run: clipft train recipes/demo.yaml --resume   (part of `clipft demo` / `make demo`)
+# Run: clipft train recipes/demo.yaml --resume   (part of `clipft demo --task drawer-open`)
 # clipft's tiny ViT from scratch on the demo's drawer-open data, not the paper's sampling: frame
 # groups of 8 (the paper's loss on every pair inside a group) and tie pairs, 32 moves of the arm
 # alone per step from the controller's own moves, whose R1 - R2 is driven to 0 (loss + 100 x

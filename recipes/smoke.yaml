@@ -1,4 +1,4 @@
-# Run: make demo && clipft train recipes/smoke.yaml   (a few steps of the tiny model on the demo dataset; used by the tests)
+# Run: clipft demo --task drawer-open && clipft train recipes/smoke.yaml   (a few steps of the tiny model on the demo dataset; used by the tests)
 output: outputs/runs/smoke
 model:
   architecture: clipft-tiny-p16-112

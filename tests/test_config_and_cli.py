@@ -211,6 +211,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
     suites = sorted((REPO / "eval").rglob("*.yaml"))
     assert [path.name for path in suites] == [
         "box-ceiling.yaml",
+        "demo-box.yaml",
         "demo.yaml",
         "direction-one-axis.yaml",
         "direction-scalar.yaml",
@@ -256,7 +257,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
 
 def test_demo_stages_are_valid_commands():
     from clipft.collect.config import CollectConfig
-    from clipft.demo import STAGES, spec_folders
+    from clipft.demo import DEMOS, spec_folders
     from clipft.eval.config import EvalConfig
     from clipft.train.config import TrainConfig
 
@@ -264,17 +265,36 @@ def test_demo_stages_are_valid_commands():
     from clipft.eval.moves import MovesConfig
 
     classes = {"collect": CollectConfig, "collect-moves": MovesConfig, "train": TrainConfig, "eval": EvalConfig}
-    seen = []
-    for _title, template in STAGES:
-        command, *argv = [part.format(**folders) for part in template]
-        config = _parse_config(classes[command], argv)
-        assert config.resume, "every demo stage resumes, so a second `make demo` continues or reprints"
-        seen.append(command)
-    assert seen == ["collect", "collect", "collect-moves", "collect-moves", "train", "eval"]
+    commands = {}
+    for task, (stages, outputs) in DEMOS.items():
+        seen = []
+        for _title, template in stages:
+            command, *argv = [part.format(**folders) for part in template]
+            config = _parse_config(classes[command], argv)
+            assert config.resume, "every demo stage resumes, so a second `make demo` continues or reprints"
+            output = config.output
+            assert output.startswith(outputs + "/") or output == outputs, (task, command, output)
+            seen.append(command)
+        commands[task] = seen
+    assert commands["box-rearrangement"] == ["collect", "collect", "train", "eval"]
+    assert commands["drawer-open"] == ["collect", "collect", "collect-moves", "collect-moves", "train", "eval"]
+    box = _parse_config(TrainConfig, [f"{folders['recipes']}/demo-box.yaml"])
+    assert box.data.datasets == ["outputs/demo-box/box-rearrangement"]
     train = _parse_config(TrainConfig, [f"{folders['recipes']}/demo.yaml"])
     assert train.data.datasets == ["outputs/demo/drawer-open"]
     assert train.data.move_datasets == ["outputs/demo/moves/drawer-open"] and train.data.tie_pairs > 0
-    assert train.threads == 1, "one torch thread: two demos train the same weights and print the same tables"
+    for recipe in (box, train):
+        assert recipe.threads == 1, "one torch thread: two demos train the same weights and print the same tables"
+    evaluation = _parse_config(EvalConfig, [f"{folders['eval']}/demo-box.yaml"])
+    assert [scorer.kind for scorer in evaluation.scorers] == ["goal", "none", "clip", "clip", "noise"]
+    assert [scorer.random_sign for scorer in evaluation.scorers[2:4]] == [None, True]
+    assert {scorer.model.pretrained for scorer in evaluation.scorers[2:4]} == {"local-dir:outputs/demo-box/run/export"}
+
+
+def test_an_unknown_demo_is_one_line(capsys):
+    assert main(["demo", "--task", "door-open"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["error: --task must be one of box-rearrangement, drawer-open, got 'door-open'"]
 
 
 def test_every_subcommand_but_baseline_has_a_help_with_usage_and_an_example(capsys):

@@ -15,6 +15,7 @@ REPO = Path(__file__).resolve().parents[1]
 def test_every_recipe_parses_and_validates():
     recipes = sorted(path for path in (REPO / "recipes").rglob("*.yaml") if "baselines" not in path.parts)
     assert [path.name for path in recipes] == [
+        "demo-box.yaml",
         "demo.yaml",
         "multitask.yaml",
         "ppo-reward.yaml",
