@@ -19,8 +19,9 @@ USAGE = """usage: clipft <command> [CONFIG.yaml] [--flag value ...]
 CLIP feature-based randomized control: collect data, fine-tune CLIP, evaluate.
 
 commands:
-  demo      the whole pipeline on a small default: collect, record moves, train the tiny model, evaluate (~21 min)
+  demo      the whole pipeline on a small default: collect, train the tiny model, evaluate (~15 min)
             e.g. clipft demo
+                 clipft demo --task drawer-open
   collect   roll out MetaWorld tasks into thresholded (image, -distance) LeRobot datasets
             e.g. clipft collect --task window-open --samples 4000
                  clipft collect datasets/metaworld-6task.yaml --workers 2

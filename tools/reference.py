@@ -210,9 +210,9 @@ def render() -> str:
     for name, (config_class, _) in BENCHMARKS.items():
         usage = f"clipft bench {name} [CONFIG.yaml] [--option=value ...]"
         sections.append(config_section(f"clipft {cli._COMMAND_OF[config_class.__name__]}", usage, config_class))
-    sections.append(
-        "## clipft demo\n\nNo options: it runs `datasets/demo.yaml`, `recipes/demo.yaml` and `eval/demo.yaml`.\n"
-    )
+    from clipft.demo import DemoConfig
+
+    sections.append(config_section("clipft demo", "clipft demo [--task=box-rearrangement|drawer-open]", DemoConfig))
     return "\n".join(sections)
 
 
