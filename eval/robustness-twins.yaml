@@ -1,9 +1,10 @@
-# Run: clipft collect datasets/rearrange.yaml && clipft train recipes/tiny-rearrange.yaml && clipft eval eval/robustness-twins.yaml
+# Run: clipft collect datasets/rearrange.yaml && clipft train recipes/tiny-rearrange.yaml && clipft collect datasets/rearrange-randomised.yaml && clipft train recipes/tiny-rearrange-randomised.yaml && clipft eval eval/robustness-twins.yaml
 # The robustness table's twin rows: the tiny model of recipes/tiny-rearrange.yaml (both twins) with the paper's
 # controller on clean images and with each kind of perturbation at its middle level (docs/eval.md: camera 2 cm
 # and 3 deg, light +-30%, colours 0.3, one 3-cm distractor, sensor noise 5, blur 1 px, JPEG 70), beside no
 # signal (it takes no images). The paper's protocol of 5 initial positions x 6 trials on the positions of seeds
-# 0-4: 150 trials a cell, as Table 7. Trial k sees the same perturbation in every column of its kind.
+# 0-4: 150 trials a cell, as Table 7. Trial k sees the same perturbation in every column of its kind. The last
+# eight columns are the same for recipes/tiny-rearrange-randomised.yaml's model (trained for it).
 tasks: chair-rearrangement,box-rearrangement
 trials: 150
 steps: 0
@@ -62,6 +63,55 @@ scorers:
   model:
     architecture: clipft-tiny-p16-160
     pretrained: local-dir:outputs/runs/tiny-rearrange/export
+# recipes/tiny-rearrange-randomised.yaml's model (trained on the clean data and on perturbed copies of it:
+# camera, light, colours and sensor noise at the middle level), the same columns
+- name: tiny (randomised), clean
+  kind: clip
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange-randomised/export
+- name: tiny (randomised), camera middle
+  kind: clip
+  perturbation: {camera: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange-randomised/export
+- name: tiny (randomised), light middle
+  kind: clip
+  perturbation: {light: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange-randomised/export
+- name: tiny (randomised), colours middle
+  kind: clip
+  perturbation: {colours: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange-randomised/export
+- name: tiny (randomised), distractors middle
+  kind: clip
+  perturbation: {distractors: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange-randomised/export
+- name: tiny (randomised), noise middle
+  kind: clip
+  perturbation: {noise: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange-randomised/export
+- name: tiny (randomised), blur middle
+  kind: clip
+  perturbation: {blur: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange-randomised/export
+- name: tiny (randomised), jpeg middle
+  kind: clip
+  perturbation: {jpeg: middle}
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange-randomised/export
 text_accuracy_datasets:
 - outputs/datasets/rearrange-heldout/chair-rearrangement
 - outputs/datasets/rearrange-heldout/box-rearrangement

@@ -29,6 +29,7 @@ def test_every_recipe_parses_and_validates():
         "tiny-multitask-wise.yaml",
         "tiny-multitask.yaml",
         "tiny-rearrange-moves.yaml",
+        "tiny-rearrange-randomised.yaml",
         "tiny-rearrange.yaml",
     ]
     for recipe in recipes:
