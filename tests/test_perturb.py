@@ -540,7 +540,10 @@ def test_collect_randomises_each_rollouts_images_and_records_it(tmp_path):
     assert meta.perturbation == {"camera": "middle", "colours": "low", "jpeg": "middle"}
     card = (root / "README.md").read_text()
     assert "| domain randomisation (`--perturbation`) | camera middle, colours low, jpeg middle:" in card
-    assert "--perturbation.camera middle --perturbation.colours low --perturbation.jpeg middle`" in card
+    reproduce = (
+        "--perturbation.camera middle --perturbation.colours low --perturbation.jpeg middle --episode-steps 120`"
+    )
+    assert reproduce in card  # and the spec's episode length, which is not the default
     assert DatasetMeta.read(tmp_path / "plain" / "drawer-open").perturbation == {}
     again = dataclasses.replace(randomised, samples=40, resume=True, perturbation=PerturbationConfig(camera="high"))
     with pytest.raises(ConfigError, match="was collected with --perturbation"):
