@@ -68,7 +68,6 @@ def dataset_description(root: Path, meta: DatasetMeta, total_frames: int, total_
     if meta.view_size:
         view_flags = f" --view-size {meta.view_size}" + (f" --view-crop '{meta.view_crop}'" if meta.view_crop else "")
     perturbation_flags = "".join(f" --perturbation.{kind} {level}" for kind, level in meta.perturbation.items())
-    perturbation_flags += behaviour_flags(meta.config)
     spread = coverage_of(samples)
     template = jinja2.Environment(keep_trailing_newline=True).from_string(DATASET_TEMPLATE.read_text())
     return template.render(
@@ -101,6 +100,7 @@ def dataset_description(root: Path, meta: DatasetMeta, total_frames: int, total_
         view_flags=view_flags,
         perturbation=meta.describe_perturbation(),
         perturbation_flags=perturbation_flags,
+        behaviour_flags=behaviour_flags(meta.config),
     )
 
 
