@@ -70,12 +70,8 @@ def spec_folders() -> dict[str, str]:
 
     root = Path(str(resources.files("clipft"))).parent
     folders = {name: root / name for name in ("datasets", "recipes", "eval")}
-    missing = [
-        str(folder / spec)
-        for folder in folders.values()
-        for spec in ("demo.yaml", "demo-box.yaml")
-        if not (folder / spec).is_file()
-    ]
+    specs = {argv[1].format(**folders) for stages, _ in DEMOS.values() for _, argv in stages}  # each stage's YAML
+    missing = sorted(spec for spec in specs if not Path(spec).is_file())
     if missing:
         raise FileNotFoundError(
             f"the demo's specs are missing ({', '.join(missing)}); run clipft demo from a clone of the repository"
