@@ -1,9 +1,9 @@
-# Run: clipft train recipes/tiny-multitask-wise.yaml && clipft eval eval/tiny-wise.yaml --controller.signal_gain 0.02 --output outputs/eval/tiny-wise-gain
+# Run: clipft train recipes/tiny-multitask-wise.yaml && clipft eval eval/tiny-wise.yaml --workers 2 --threads 1
 # Tables 4 and 5 of one checkpoint: recipes/tiny-multitask-wise.yaml's export (WiSE-FT, 0.75 x stage 1 + 0.25 x
-# the graded stage) and its signal with a random sign each step (its size kept), 100 trials a task on MT1 seeds
-# 0-1, with its held-out A. Plain: the paper's controller. With --controller.signal_gain 0.02 (clipft's, not the
-# paper's: the signal scaled down to the graded model's size, beside the approach term) both columns get the
-# same gain, so the random sign stays the size-matched control. Fast path, trials retired at their first success.
+# the graded stage, its signal scaled by 0.02 in the weights) with the paper's controller, its signal with a
+# random sign each step (its size kept), no signal and Gaussian noise of 1e-4 in its place: 100 trials a task on
+# MT1 seeds 0-1 (the trials of eval/tiny-graded.yaml), with its held-out A. Fast path, trials retired at their
+# first success.
 tasks: all
 trials: 100
 steps: 0
@@ -16,12 +16,17 @@ fast_render: true
 stop_at_success: true
 output: outputs/eval/tiny-wise
 scorers:
-- name: wise 0.25
+- name: No signal
+  kind: none
+- name: noise 1e-4
+  kind: noise
+  sigma: 0.0001
+- name: tiny wise, paper's controller
   kind: clip
   model:
     architecture: clipft-tiny-p16-112
     pretrained: local-dir:outputs/runs/tiny-multitask-wise/export
-- name: wise 0.25, random sign
+- name: tiny wise, random sign
   kind: clip
   random_sign: true
   model:

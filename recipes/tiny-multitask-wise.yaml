@@ -1,10 +1,12 @@
 # Run: clipft train recipes/tiny-multitask-view.yaml && clipft collect-moves datasets/metaworld-6task-moves.yaml
 #      && clipft collect-moves datasets/metaworld-6task-moves-heldout.yaml && clipft train recipes/tiny-multitask-wise.yaml
-# Stage 2 of recipes/tiny-multitask-graded.yaml (ties and graded move pairs on top of the stage-1 model), whose
-# export is WiSE-FT's mix: 0.75 x the stage-1 weights + 0.25 x the fine-tuned ones (not the paper's). The graded
-# stage makes the signal right for the paper's controller and costs A on random frame pairs (0.70-0.86); the mix
-# keeps 0.91-0.98 of A and a signal of the stage's direction, 30 to 50 times the graded model's on moves of the arm alone: with
-# clipft's controller.signal_gain 0.02 it drives the six tasks (docs/results.md, Tables 4-5). 14 min on one core.
+# The one checkpoint of Tables 4 and 5 (not the paper's recipe): stage 2 of recipes/tiny-multitask-graded.yaml (ties
+# and graded move pairs on top of the stage-1 model), whose export is WiSE-FT's mix, 0.75 x the stage-1 weights +
+# 0.25 x the fine-tuned ones, with signal_scale 0.02. The graded stage makes the signal right for the paper's
+# controller and costs A on random frame pairs (0.70-0.86); the mix keeps 0.91-0.98 of A and a signal of the
+# stage's direction, 30 to 50 times the graded model's on moves of the arm alone, which drowns the paper's approach
+# term; signal_scale 0.02 shrinks it in the weights (a common offset of the text features), its sign kept
+# (docs/results.md, Tables 4-5). 14 min on one core.
 output: outputs/runs/tiny-multitask-wise
 model:
   architecture: clipft-tiny-p16-112
@@ -49,3 +51,4 @@ checkpoint_every: 150
 threads: 1
 seed: 0
 wise_ft: 0.25
+signal_scale: 0.02

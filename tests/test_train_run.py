@@ -168,6 +168,7 @@ def test_bad_inputs_fail_before_training(datasets, tmp_path):
         ),
         ({"wise_ft": 0.0}, ConfigError, "wise_ft must be in \\(0, 1\\]"),
         ({"wise_ft": 0.5}, ConfigError, "give model.pretrained"),
+        ({"signal_scale": 1.5}, ConfigError, "signal_scale must be in \\(0, 1\\]"),
     ]
     for changes, error, message in cases:
         output = tmp_path / f"run-{message.split()[0]}"
@@ -290,3 +291,38 @@ def test_wise_ft_exports_the_mix_of_the_initial_and_trained_weights(datasets, tm
     assert info["wise_ft"] == 0.25 and "wise_ft" not in json.loads((tuned.export / "clipft.json").read_text())
     assert "WiSE-FT" in (mixed.export / "README.md").read_text()
     assert set(info["held_out_text_accuracy"]) == {"drawer-open", "window-open"}
+
+
+def test_signal_scale_re_exports_a_finished_run_with_a_smaller_signal_of_the_same_sign(datasets, tmp_path):
+    """Resuming a finished run with signal_scale re-exports it: only ln_final's bias moves, each task's
+    R1 - R2 shrinks by its recorded gain (mean = the target), and its sign on image pairs is kept."""
+    import safetensors.torch
+
+    from clipft.control.clip_scorer import ClipScorer
+    from clipft.scoring import similarity_difference
+
+    run = tmp_path / "run"
+    plain = train(smoke_config(datasets, run, threads=1), progress_factory=Progress())
+    before = safetensors.torch.load_file(plain.export / "open_clip_model.safetensors")
+    source = ModelConfig(architecture="clipft-tiny-p16-112", pretrained=f"local-dir:{plain.export}")
+    tasks = json.loads((plain.export / "clipft.json").read_text())["tasks"]
+    unscaled = [ClipScorer(source, task["t1"], task["t2"]) for task in tasks]
+    with pytest.raises(ConfigError, match="learning_rate"):  # what the run learns cannot change on resume
+        train(smoke_config(datasets, run, resume=True, learning_rate=1.0), progress_factory=Progress())
+    scaled = train(smoke_config(datasets, run, resume=True, threads=1, signal_scale=0.05), progress_factory=Progress())
+    after = safetensors.torch.load_file(scaled.export / "open_clip_model.safetensors")
+    changed = [key for key in before if not torch.equal(before[key], after[key])]
+    assert changed == ["ln_final.bias"]
+    info = json.loads((scaled.export / "clipft.json").read_text())["signal_scale"]
+    assert info["target"] == 0.05 and math.isclose(sum(info["gains"].values()) / len(tasks), 0.05, rel_tol=1e-3)
+    assert "signal_scale: 0.05" in (run / "config.yaml").read_text()
+    generator = torch.Generator().manual_seed(0)
+    images = torch.randint(0, 256, (64, 3, 112, 112), generator=generator, dtype=torch.uint8)
+    features = unscaled[0].encode_pixels(images)
+    for task, old in zip(tasks, unscaled, strict=True):
+        new = ClipScorer(source, task["t1"], task["t2"])
+        signal_before = similarity_difference(features[:32], features[32:], old.text_features)
+        signal_after = similarity_difference(features[:32], features[32:], new.text_features)
+        ratio = (signal_after / signal_before).median()
+        assert math.isclose(ratio, info["gains"][task["name"]], rel_tol=0.2), task["name"]
+        assert (torch.sign(signal_after) == torch.sign(signal_before)).float().mean() >= 0.9

@@ -156,12 +156,19 @@ class TrainConfig:
     """Not the paper's: the export's weights are (1 - wise_ft) x the initial model's + wise_ft x the trained
     ones (WiSE-FT, weight-space ensembling), and its A is measured on them; 1: the trained weights. It keeps
     a fine-tune's closed-loop signal and much of its initial model's A (docs/train.md). Needs model.pretrained."""
+    signal_scale: float = 1.0
+    """Not the paper's: the export's text features get a common offset (in the text tower's final LayerNorm
+    bias, so plain open_clip loads it) that makes every training task's R1 - R2 about signal_scale x the
+    trained model's, its sign kept (``clipft.train.signal_scale``). The paper's controller adds R1 - R2 over a
+    move of a few mm to its approach term: a fine-tune's signal can drown that term (docs/train.md). 1: off."""
 
     def validate(self) -> None:
         self.model.validate()
         self.data.validate()
         if not 0 < self.wise_ft <= 1:
             raise ConfigError(f"wise_ft must be in (0, 1] (1: the trained weights), got {self.wise_ft}")
+        if not 0 < self.signal_scale <= 1:
+            raise ConfigError(f"signal_scale must be in (0, 1] (1: off), got {self.signal_scale}")
         if self.wise_ft < 1 and not self.model.pretrained:
             raise ConfigError(
                 "wise_ft < 1 mixes the trained weights with the initial model's: give model.pretrained "

@@ -22,8 +22,9 @@ MODEL_CARD_TEMPLATE = Path(__file__).resolve().parents[1] / "model_cards" / "che
 CARD_TAGS = ["clip", "clipft", "robotics", "metaworld"]
 
 
-def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[str, float]) -> Path:
-    """Write ``run/export`` (atomically: a temporary folder renamed into place)."""
+def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[str, float], signal_gains=None) -> Path:
+    """Write ``run/export`` (atomically: a temporary folder renamed into place). ``signal_gains``: each
+    task's signal size after / before ``cfg.signal_scale``'s offset, recorded in clipft.json."""
     import safetensors.torch
     from open_clip.push_to_hf_hub import save_config_for_hf
 
@@ -51,6 +52,8 @@ def export_run(model, model_config: dict, cfg, run: Path, tasks, accuracy: dict[
     }
     if cfg.wise_ft < 1:  # WiSE-FT: the weights are a mix of the initial model's and the trained ones
         info["wise_ft"] = cfg.wise_ft
+    if signal_gains is not None:  # the text features' offset that scales R1 - R2 (clipft.train.signal_scale)
+        info["signal_scale"] = {"target": cfg.signal_scale, "gains": signal_gains}
     (staging / "clipft.json").write_text(json.dumps(info, indent=2) + "\n")
     shutil.copy(run / "config.yaml", staging / "config.yaml")
     if (run / METRICS).is_file():
@@ -91,6 +94,12 @@ def render_model_card(
         + (
             f"; the weights are (1 - {cfg.wise_ft}) x that model's + {cfg.wise_ft} x the fine-tuned ones (WiSE-FT)"
             if cfg.wise_ft < 1
+            else ""
+        )
+        + (
+            f"; the text features carry a common offset that scales each task's R1 - R2 by {cfg.signal_scale}"
+            " (`signal_scale`, clipft.json)"
+            if cfg.signal_scale < 1
             else ""
         ),
         parameters=f"{parameters / 1e6:.1f}M",

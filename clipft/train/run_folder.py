@@ -209,6 +209,11 @@ def check_run_folder(cfg, config_type, command: str, resumable: tuple[str, ...] 
             )
 
 
+EXPORT_SETTINGS = ("resume", "wise_ft", "signal_scale")
+"""Settings a resumed training may change: what its export does to the trained weights, not what it learns
+(``clipft train RUN/config.yaml --resume --signal_scale 0.05`` re-exports a finished run)."""
+
+
 def prepare_run_folder(cfg) -> Path | None:
     """Check the trainer's run folder; return the checkpoint to resume from (or None). Never overwrites.
 
@@ -216,7 +221,7 @@ def prepare_run_folder(cfg) -> Path | None:
     """
     from clipft.train.config import TrainConfig
 
-    check_run_folder(cfg, TrainConfig, "clipft train")
+    check_run_folder(cfg, TrainConfig, "clipft train", EXPORT_SETTINGS)
     if not cfg.resume:
         return None
     run = Path(cfg.output)

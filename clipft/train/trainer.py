@@ -152,7 +152,7 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     accelerator.register_for_checkpointing(sampler)
     if checkpoint is not None:
         accelerator.load_state(str(checkpoint))
-    elif accelerator.is_main_process:
+    if accelerator.is_main_process:  # on resume too: the export settings may have changed (EXPORT_SETTINGS)
         save_config(cfg, run / "config.yaml")
     unwrapped = accelerator.unwrap_model(encoder).clip
     mean, std = image_statistics(unwrapped)
@@ -237,8 +237,14 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
     complete = sampler.step >= cfg.steps
     export = None
     if complete and accelerator.is_main_process:
-        if cfg.wise_ft < 1:  # the checkpoints keep the trained weights; the export holds the mix
-            mix_with_initial(unwrapped, cfg)
+        signal_gains = None
+        if cfg.wise_ft < 1 or cfg.signal_scale < 1:  # the checkpoints keep the trained weights
+            if cfg.wise_ft < 1:  # the export holds the mix
+                mix_with_initial(unwrapped, cfg)
+            if cfg.signal_scale < 1:
+                from clipft.train.signal_scale import scale_signal
+
+                signal_gains = scale_signal(unwrapped, tokenizer, train_tasks, cfg.signal_scale)
             accuracy = {}
             if held_out_moves:
                 move_metrics = evaluate_moves(unwrapped, held_out_moves, mean, std, device)
@@ -246,7 +252,7 @@ def train(cfg: TrainConfig, progress_factory=None) -> TrainResult:
             accuracy = evaluate_text_accuracy(unwrapped, validation_tasks, validation, prompts, mean, std, device)
         from clipft.train.export import export_run
 
-        export = export_run(unwrapped, model_config, cfg, run, train_tasks, accuracy)
+        export = export_run(unwrapped, model_config, cfg, run, train_tasks, accuracy, signal_gains)
     accelerator.wait_for_everyone()
     return TrainResult(
         run=run,
