@@ -13,7 +13,7 @@ import pytest
 from conftest import Progress
 
 from clipft.collect.collector import collect
-from clipft.collect.config import CollectConfig
+from clipft.collect.config import BehaviourConfig, CollectConfig
 from clipft.collect.dataset import DatasetMeta, dataset_features
 from clipft.collect.episodes import behaviour_policy, rollout
 from clipft.collect.publish import push_dataset
@@ -414,6 +414,12 @@ def test_a_resume_on_one_worker_merges_the_shards_a_killed_parallel_run_left(tmp
     meta = DatasetMeta.read(result.root)
     assert meta.config["workers"] == 1  # the count that ran, not 0
     check_resumable(result.root, PAPER_TASKS["drawer-open"], CollectConfig(**{**cfg.__dict__, "workers": 4}))
+    for changes, flag in (
+        ({"episode_steps": 7}, "--episode-steps"),
+        ({"behaviour": BehaviourConfig(start_away=0.5)}, "--behaviour.start-away"),
+    ):
+        with pytest.raises(ConfigError, match=f"collected with {flag}"):  # rollouts of another kind
+            check_resumable(result.root, PAPER_TASKS["drawer-open"], CollectConfig(**{**cfg.__dict__, **changes}))
 
 
 def test_interrupted_workers_keep_their_rollouts_and_resume(tmp_path):

@@ -96,3 +96,23 @@ def check_resumable(root: Path, task: TaskSpec, cfg: CollectConfig) -> None:
                 f"--resume: {root} was collected with {flag} {getattr(meta, key)!r}, this run asks for "
                 f"{getattr(expected, key)!r}; use the same settings or another --output"
             )
+    _check_rollout_knobs(root, meta.config or {}, cfg)
+
+
+def _check_rollout_knobs(root: Path, saved: dict, cfg: CollectConfig) -> None:
+    """Refuse a resume whose episode steps or behaviour knobs differ from those the dataset recorded
+    (its ``config``; datasets collected before it was recorded are not checked): its rollouts would be
+    of another kind than the stored ones."""
+    from dataclasses import asdict
+
+    recorded = [("--episode-steps", saved.get("episode_steps"), cfg.episode_steps)]
+    wanted = asdict(cfg.behaviour)
+    for name, value in sorted((saved.get("behaviour") or {}).items()):
+        if name in wanted:
+            recorded.append((f"--behaviour.{name.replace('_', '-')}", value, wanted[name]))
+    for flag, value, asked in recorded:
+        if value is not None and value != asked:
+            raise ConfigError(
+                f"--resume: {root} was collected with {flag} {value!r}, this run asks for {asked!r}; "
+                "use the same settings or another --output"
+            )
