@@ -1,5 +1,5 @@
 # Run: clipft train recipes/tiny-multitask-graded.yaml && clipft eval eval/robustness.yaml
-# The robustness table's drawer-open rows: the graded model of Table 4 with the paper's controller (no gate, no
+# The robustness table's drawer-open rows: the graded model (Table 4's until 2026-12-25) with the paper's controller (no gate, no
 # follow) on clean images and with each kind of perturbation at its middle level (docs/eval.md: camera 2 cm and
 # 3 deg, light +-30%, colours 0.3, one 3-cm distractor, sensor noise 5, blur 1 px, JPEG 70), beside no signal
 # (it takes no images, so its figure is the clean one). Trial k sees the same perturbation in every column of
