@@ -21,14 +21,13 @@ import torch
 from clipft.errors import ConfigError
 
 
-def _projection(model):
-    """The text features' linear map of ln_final's output, as (weight (width, embed), bias or None)."""
+def _projection(model) -> torch.Tensor | None:
+    """The text features' linear map of ln_final's output, as a (width, embed) float64 CPU matrix (None: none)."""
     projection = getattr(model, "text_projection", None)
     if projection is None:
-        return None, None
-    if isinstance(projection, torch.nn.Linear):
-        return projection.weight.detach().T, projection.bias
-    return projection.detach(), None
+        return None
+    weight = projection.weight.detach().T if isinstance(projection, torch.nn.Linear) else projection.detach()
+    return weight.double().cpu()
 
 
 def _gains(features: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
@@ -51,8 +50,10 @@ def scale_signal(model, tokenizer, tasks, scale: float) -> dict[str, float]:
             f"{type(model).__name__} has none: use signal_scale 1 (off)"
         )
     texts = [text for task in tasks for text in (task.t1, task.t2)]
-    device = ln_final.bias.device
-    features = model.encode_text(tokenizer(texts).to(device)).double().reshape(len(tasks), 2, -1)
+    device, training = ln_final.bias.device, model.training
+    model.eval()
+    # the algebra runs on the CPU in float64 (CUDA's lstsq has no rank-revealing driver)
+    features = model.encode_text(tokenizer(texts).to(device)).double().cpu().reshape(len(tasks), 2, -1)
     g1, g2 = features[:, 0], features[:, 1]
     # equal norms per pair: c . (g1 - g2) = (|g2|^2 - |g1|^2) / 2, its least-norm solution
     rows, targets = g1 - g2, (g2.pow(2).sum(-1) - g1.pow(2).sum(-1)) / 2
@@ -65,6 +66,11 @@ def scale_signal(model, tokenizer, tasks, scale: float) -> dict[str, float]:
         )
     free = torch.linalg.svd(torch.cat([g1, g2]), full_matrices=True).Vh[-1]
     base = base - free * (base @ free)
+    if (floor := float(_gains(features, base).mean())) <= scale:
+        raise ConfigError(
+            f"signal_scale {scale}: the offset that equalises the prompts' norms already gives {floor:.3g}; "
+            "ask for a smaller scale or 1 (off)"
+        )
     low, high = 0.0, 1.0
     while _gains(features, base + high * free).mean() > scale:  # grow until the mean gain is below scale
         high *= 2
@@ -74,16 +80,18 @@ def scale_signal(model, tokenizer, tasks, scale: float) -> dict[str, float]:
         middle = (low + high) / 2
         low, high = (middle, high) if _gains(features, base + middle * free).mean() > scale else (low, middle)
     offset = base + high * free
-    weight, _ = _projection(model)
+    weight = _projection(model)
     if weight is None:
         shift = offset
     else:  # ln_final's shift delta with delta @ weight = offset
-        shift = torch.linalg.lstsq(weight.double().T, offset.unsqueeze(-1), driver="gelsd").solution.squeeze(-1)
-    ln_final.bias.add_(shift.to(ln_final.bias.dtype))
-    moved = model.encode_text(tokenizer(texts).to(device)).double().reshape(len(tasks), 2, -1)
+        shift = torch.linalg.lstsq(weight.T, offset.unsqueeze(-1), driver="gelsd").solution.squeeze(-1)
+    shift = shift.to(device=device, dtype=ln_final.bias.dtype)
+    ln_final.bias.add_(shift)
+    moved = model.encode_text(tokenizer(texts).to(device)).double().cpu().reshape(len(tasks), 2, -1)
+    model.train(training)
     error = (moved - features - offset).norm() / offset.norm()
     if not math.isfinite(float(error)) or error > 1e-3:
-        ln_final.bias.sub_(shift.to(ln_final.bias.dtype))
+        ln_final.bias.sub_(shift)
         raise ConfigError(
             f"signal_scale: the text tower did not carry the offset (relative error {float(error):.2g}); "
             "its text projection is not invertible"
