@@ -110,17 +110,10 @@ def behaviour_flags(config: dict) -> str:
     30-step rollouts that reverse within 3 cm)."""
     from dataclasses import asdict
 
-    from clipft.collect.config import BehaviourConfig, CollectConfig
+    from clipft.collect.config import CollectConfig, rollout_knobs
 
-    flags = ""
-    steps = config.get("episode_steps")
-    if steps is not None and steps != CollectConfig.episode_steps:
-        flags += f" --episode-steps {steps}"
-    defaults = asdict(BehaviourConfig())
-    for name, value in sorted((config.get("behaviour") or {}).items()):
-        if name in defaults and value != defaults[name]:
-            flags += f" --behaviour.{name.replace('_', '-')} {value}"
-    return flags
+    defaults = rollout_knobs(asdict(CollectConfig()))
+    return "".join(f" {flag} {value}" for flag, value in rollout_knobs(config).items() if value != defaults[flag])
 
 
 def card_tags(meta: DatasetMeta) -> list[str]:

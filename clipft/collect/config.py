@@ -184,6 +184,20 @@ class CollectConfig:
         check_writable(Path(self.output))
 
 
+def rollout_knobs(config: dict) -> dict[str, object]:
+    """The flags and values of a collection config's (``dataclasses.asdict`` of a CollectConfig, or the one a
+    dataset recorded) settings that shape its rollouts beyond the dataset's metadata: the episode steps, then
+    the behaviour knobs by name; knobs this version does not know are left out."""
+    from dataclasses import asdict
+
+    knobs = {} if config.get("episode_steps") is None else {"--episode-steps": config["episode_steps"]}
+    known = asdict(BehaviourConfig())
+    for name, value in sorted((config.get("behaviour") or {}).items()):
+        if name in known:
+            knobs[f"--behaviour.{name.replace('_', '-')}"] = value
+    return knobs
+
+
 def parse_shard(text: str) -> tuple[int, int]:
     """``--shard i/N`` as (i, N), or a ConfigError saying what is accepted."""
     try:

@@ -7,11 +7,12 @@ from __future__ import annotations
 import logging
 import shutil
 from collections.abc import Iterator
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
-from clipft.collect.config import CollectConfig
+from clipft.collect.config import CollectConfig, rollout_knobs
 from clipft.collect.dataset import CLIPFT_META, DatasetMeta
 from clipft.collect.integrity import DatasetDamaged, inspect_dataset, repair_dataset
 from clipft.collect.samples import load_samples
@@ -90,29 +91,13 @@ def check_resumable(root: Path, task: TaskSpec, cfg: CollectConfig) -> None:
         "seed": "--seed",
         "perturbation": "--perturbation",
     }
-    for key, flag in flags.items():
-        if getattr(meta, key) != getattr(expected, key):
+    compared = [(flag, getattr(meta, key), getattr(expected, key)) for key, flag in flags.items()]
+    # the rollouts' length and behaviour knobs, where the dataset recorded its config (older ones did not)
+    asked = rollout_knobs(asdict(cfg))
+    compared += [(flag, value, asked[flag]) for flag, value in rollout_knobs(meta.config or {}).items()]
+    for flag, stored, wanted in compared:
+        if stored != wanted:
             raise ConfigError(
-                f"--resume: {root} was collected with {flag} {getattr(meta, key)!r}, this run asks for "
-                f"{getattr(expected, key)!r}; use the same settings or another --output"
-            )
-    _check_rollout_knobs(root, meta.config or {}, cfg)
-
-
-def _check_rollout_knobs(root: Path, saved: dict, cfg: CollectConfig) -> None:
-    """Refuse a resume whose episode steps or behaviour knobs differ from those the dataset recorded
-    (its ``config``; datasets collected before it was recorded are not checked): its rollouts would be
-    of another kind than the stored ones."""
-    from dataclasses import asdict
-
-    recorded = [("--episode-steps", saved.get("episode_steps"), cfg.episode_steps)]
-    wanted = asdict(cfg.behaviour)
-    for name, value in sorted((saved.get("behaviour") or {}).items()):
-        if name in wanted:
-            recorded.append((f"--behaviour.{name.replace('_', '-')}", value, wanted[name]))
-    for flag, value, asked in recorded:
-        if value is not None and value != asked:
-            raise ConfigError(
-                f"--resume: {root} was collected with {flag} {value!r}, this run asks for {asked!r}; "
-                "use the same settings or another --output"
+                f"--resume: {root} was collected with {flag} {stored!r}, this run asks for "
+                f"{wanted!r}; use the same settings or another --output"
             )
