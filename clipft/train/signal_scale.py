@@ -54,16 +54,16 @@ def scale_signal(model, tokenizer, tasks, scale: float) -> dict[str, float]:
     model.eval()
     # the algebra runs on the CPU in float64 (CUDA's lstsq has no rank-revealing driver)
     features = model.encode_text(tokenizer(texts).to(device)).double().cpu().reshape(len(tasks), 2, -1)
-    g1, g2 = features[:, 0], features[:, 1]
-    # equal norms per pair: c . (g1 - g2) = (|g2|^2 - |g1|^2) / 2, its least-norm solution
-    rows, targets = g1 - g2, (g2.pow(2).sum(-1) - g1.pow(2).sum(-1)) / 2
-    base = torch.linalg.lstsq(rows, targets.unsqueeze(-1), driver="gelsd").solution.squeeze(-1)
-    # the free part: orthogonal to every prompt's features (the last right singular vector of their span)
     if len(texts) >= features.shape[-1]:
         raise ConfigError(
             f"signal_scale: {len(tasks)} prompt pairs span the text features' {features.shape[-1]} dimensions; "
             "no offset orthogonal to them exists (use fewer tasks or signal_scale 1)"
         )
+    g1, g2 = features[:, 0], features[:, 1]
+    # equal norms per pair: c . (g1 - g2) = (|g2|^2 - |g1|^2) / 2, its least-norm solution
+    rows, targets = g1 - g2, (g2.pow(2).sum(-1) - g1.pow(2).sum(-1)) / 2
+    base = torch.linalg.lstsq(rows, targets.unsqueeze(-1), driver="gelsd").solution.squeeze(-1)
+    # the free part: orthogonal to every prompt's features (the last right singular vector of their span)
     free = torch.linalg.svd(torch.cat([g1, g2]), full_matrices=True).Vh[-1]
     base = base - free * (base @ free)
     if (floor := float(_gains(features, base).mean())) <= scale:
