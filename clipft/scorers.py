@@ -74,6 +74,10 @@ class ScorerConfig:
     perturbation: PerturbationConfig | None = None
     """For kind clip: this column's perturbation of the images, replacing the suite's (None: the suite's), so
     one suite holds a robustness table; a trial draws the same perturbation in every column that has it."""
+    view_reference: list[str] = field(default_factory=list)
+    """For kind clip: the datasets the model was trained on (one or more per task; empty: off). Each trial's
+    first image is then aligned (rotation and translation) to their median image and its colours matched to
+    theirs, and every image of the trial gets the same correction: for a bumped camera or another light."""
 
     def task_names(self) -> list[str]:
         """The task names of ``tasks`` (empty: every task of the suite)."""
@@ -110,8 +114,24 @@ class ScorerConfig:
                     "the suite's perturbation applies to every column"
                 )
             self.perturbation.validate(f"scorer {self.name!r}: perturbation")
+        if self.view_reference:
+            self._check_view_reference()
         for model in self.models():
             model.validate()
+
+    def _check_view_reference(self) -> None:
+        from pathlib import Path
+
+        from clipft.collect.dataset import CLIPFT_META
+
+        if self.kind != "clip":
+            raise ConfigError(f"scorer {self.name!r}: view_reference is for kind clip columns, not kind {self.kind}")
+        for source in self.view_reference:  # a Hub id is checked when it loads
+            if Path(source).exists() and not (Path(source) / CLIPFT_META).is_file():
+                raise ConfigError(
+                    f"scorer {self.name!r}: view_reference {source} is not a clipft dataset ({CLIPFT_META} is missing); "
+                    "give the datasets the model was trained on"
+                )
 
 
 def load_scorer_models(scorers: list[ScorerConfig], names: set[str] | None = None) -> dict[str, list]:
@@ -146,7 +166,9 @@ def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
     from clipft.control.clip_scorer import ClipScorer
 
     (models,) = loaded[config.name]
-    return ClipScorer(config.model, task.t1, task.t2, name=config.name, loaded=models)
+    return ClipScorer(
+        config.model, task.t1, task.t2, name=config.name, loaded=models, view_reference=config.view_reference
+    )
 
 
 def load_column_policy(config: ScorerConfig):

@@ -3,8 +3,10 @@
 # controller on clean images and with each kind of perturbation at its middle level (docs/eval.md: camera 2 cm
 # and 3 deg, light +-30%, colours 0.3, one 3-cm distractor, sensor noise 5, blur 1 px, JPEG 70), beside no
 # signal (it takes no images). The paper's protocol of 5 initial positions x 6 trials on the positions of seeds
-# 0-4: 150 trials a cell, as Table 7. Trial k sees the same perturbation in every column of its kind. The last
-# eight columns are the same for recipes/tiny-rearrange-randomised.yaml's model (trained for it).
+# 0-4: 150 trials a cell, as Table 7. Trial k sees the same perturbation in every column of its kind. The next
+# eight columns are the same for recipes/tiny-rearrange-randomised.yaml's model (trained for it), the last eight
+# for the first model with each trial's view calibrated to its training data's (view_reference: aligned and
+# colour-matched at the trial's first image).
 tasks: chair-rearrangement,box-rearrangement
 trials: 150
 steps: 0
@@ -112,6 +114,61 @@ scorers:
   model:
     architecture: clipft-tiny-p16-160
     pretrained: local-dir:outputs/runs/tiny-rearrange-randomised/export
+- name: tiny (finetune) calibrated, clean
+  kind: clip
+  view_reference: [outputs/datasets/rearrange/chair-rearrangement, outputs/datasets/rearrange/box-rearrangement]
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune) calibrated, camera middle
+  kind: clip
+  perturbation: {camera: middle}
+  view_reference: [outputs/datasets/rearrange/chair-rearrangement, outputs/datasets/rearrange/box-rearrangement]
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune) calibrated, light middle
+  kind: clip
+  perturbation: {light: middle}
+  view_reference: [outputs/datasets/rearrange/chair-rearrangement, outputs/datasets/rearrange/box-rearrangement]
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune) calibrated, colours middle
+  kind: clip
+  perturbation: {colours: middle}
+  view_reference: [outputs/datasets/rearrange/chair-rearrangement, outputs/datasets/rearrange/box-rearrangement]
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune) calibrated, distractors middle
+  kind: clip
+  perturbation: {distractors: middle}
+  view_reference: [outputs/datasets/rearrange/chair-rearrangement, outputs/datasets/rearrange/box-rearrangement]
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune) calibrated, noise middle
+  kind: clip
+  perturbation: {noise: middle}
+  view_reference: [outputs/datasets/rearrange/chair-rearrangement, outputs/datasets/rearrange/box-rearrangement]
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune) calibrated, blur middle
+  kind: clip
+  perturbation: {blur: middle}
+  view_reference: [outputs/datasets/rearrange/chair-rearrangement, outputs/datasets/rearrange/box-rearrangement]
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
+- name: tiny (finetune) calibrated, jpeg middle
+  kind: clip
+  perturbation: {jpeg: middle}
+  view_reference: [outputs/datasets/rearrange/chair-rearrangement, outputs/datasets/rearrange/box-rearrangement]
+  model:
+    architecture: clipft-tiny-p16-160
+    pretrained: local-dir:outputs/runs/tiny-rearrange/export
 text_accuracy_datasets:
 - outputs/datasets/rearrange-heldout/chair-rearrangement
 - outputs/datasets/rearrange-heldout/box-rearrangement

@@ -24,9 +24,18 @@ class ClipScorer:
     needs_images = True
 
     def __init__(
-        self, model_config: ModelConfig, t1: str, t2: str, name: str | None = None, device: str = "cpu", loaded=None
+        self,
+        model_config: ModelConfig,
+        t1: str,
+        t2: str,
+        name: str | None = None,
+        device: str = "cpu",
+        loaded=None,
+        view_reference: list[str] | None = None,
     ):
-        """``loaded``: the result of ``load_model(model_config)``, to score several tasks with one model."""
+        """``loaded``: the result of ``load_model(model_config)``, to score several tasks with one model.
+        ``view_reference``: the task's training datasets; each trial's view is then calibrated to theirs
+        (``clipft.control.view_calibration``)."""
         self.model, _config, self.image_size, tokenizer = loaded if loaded is not None else load_model(model_config)
         self.model.eval().to(device)
         self.device = device
@@ -36,6 +45,12 @@ class ClipScorer:
         with torch.no_grad():
             self.text_features = self.model.encode_text(tokenizer([t1, t2]).to(device)).float().cpu()
         self._before: torch.Tensor | None = None
+        self.reference = None
+        if view_reference:
+            from clipft.control.view_calibration import view_reference as find_reference
+
+            self.reference = find_reference(view_reference, t1, t2, self.image_size, self.crop)
+        self._calibration = None
 
     def model_inputs(self, images: np.ndarray) -> torch.Tensor:
         """(K, 3, S, S) normalised float inputs of (K, H, W, 3) uint8 camera images: cropped,
@@ -57,21 +72,36 @@ class ClipScorer:
         """Image features of (K, 3, S, S) float inputs, already normalised (``normalise_images``)."""
         return self.model.encode_image(batch.to(self.device)).float().cpu()
 
-    def encode_observation(self, observation, rows: np.ndarray | None = None) -> torch.Tensor:
-        """Image features of an observation's images (of ``rows`` only, if given): taken as they are
-        where the world rendered this model's view (``observation.image_view``: its crop at its
-        input size), else cropped and resized here."""
+    def observation_pixels(self, observation, rows: np.ndarray | None = None) -> torch.Tensor:
+        """(K, 3, S, S) uint8 model inputs of an observation's images (of ``rows`` only, if given): taken
+        as they are where the world rendered this model's view (``observation.image_view``: its crop at
+        its input size), else cropped and resized here."""
         view = getattr(observation, "image_view", None)
         images = observation.images if rows is None else observation.images[rows]
         if view is None:
-            return self.encode(images)
+            return preprocess_images(images, self.image_size, self.crop)
         if view.size != self.image_size or list(view.crop) != list(self.crop):
             raise ValueError(
                 f"the world rendered the view {view}, not this model's (crop {self.crop}, {self.image_size} px)"
             )
-        return self.encode_pixels(torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))))
+        return torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))
+
+    def encode_observation(self, observation, rows: np.ndarray | None = None) -> torch.Tensor:
+        """Image features of an observation's images (of ``rows`` only, if given), each calibrated as
+        its trial's first image was (with a view reference)."""
+        pixels = self.observation_pixels(observation, rows)
+        if self._calibration is not None:
+            pixels = self._calibration.apply(pixels, rows)
+        return self.encode_pixels(pixels)
 
     def reset(self, observation) -> None:
+        self._calibration = None
+        if self.reference is not None:
+            from clipft.control.view_calibration import ViewCalibration
+
+            self._calibration = ViewCalibration(self.reference)
+            self._before = self.encode_pixels(self._calibration.start(self.observation_pixels(observation)))
+            return
         self._before = self.encode_observation(observation)
 
     def signal(self, observation) -> np.ndarray:

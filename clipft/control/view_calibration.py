@@ -1,0 +1,135 @@
+"""Calibration of each trial's view to the view a model was trained on (``ScorerConfig.view_reference``).
+
+A camera bumped by a centimetre, or a scene under another light, shows the same motion shifted, turned,
+brighter or tinted, and a small model reads the signal wrong. At a trial's first image the calibration
+finds the rotation and translation that align it to the reference (OpenCV's ECC, Euclidean, on grey
+images) and the per-channel gain and offset that give it the training frames' mean and spread; every
+later image of the trial gets the same correction, so the change between two frames is still the
+motion. It acts on the model's input (after its crop and resize), so whole images and rendered views
+are treated alike. The reference is the median of the training frames (their still background) and
+their statistics, from the training datasets themselves.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from clipft.errors import ConfigError
+
+REFERENCE_FRAMES = 512
+"""At most this many training frames (evenly spread) make the median image and the statistics."""
+
+
+@dataclass(frozen=True)
+class ViewReference:
+    """The training view of one task at a model's input: its still background and its colours."""
+
+    image: np.ndarray
+    """(S, S) float32 grey median of the training frames, smoothed as ``grey`` smooths."""
+    mean: np.ndarray
+    """(3,) per-channel mean of the training frames' pixels (0-255)."""
+    std: np.ndarray
+    """(3,) per-channel standard deviation of those pixels."""
+
+    @staticmethod
+    def of_frames(pixels: torch.Tensor) -> ViewReference:
+        """The reference of (N, 3, S, S) uint8 training frames."""
+        step = max(1, len(pixels) // REFERENCE_FRAMES)
+        frames = pixels[::step].numpy()
+        median = np.median(frames, axis=0).astype(np.uint8)  # (3, S, S)
+        values = frames.transpose(1, 0, 2, 3).reshape(3, -1).astype(np.float64)
+        return ViewReference(grey(median), values.mean(axis=1), values.std(axis=1))
+
+
+@functools.lru_cache(maxsize=16)
+def _references(sources: tuple[str, ...], image_size: int, crop: tuple[int, ...]) -> dict:
+    from clipft.train.data import load_task_frames
+
+    return {
+        (frames.t1, frames.t2): ViewReference.of_frames(frames.images)
+        for frames in load_task_frames(list(sources), image_size, crop=list(crop) or None)
+    }
+
+
+def view_reference(sources: list[str], t1: str, t2: str, image_size: int, crop: list[int] | None) -> ViewReference:
+    """The reference of the task with texts (t1, t2) among ``sources`` (datasets), at a model's input."""
+    references = _references(tuple(sources), image_size, tuple(crop or ()))
+    if (t1, t2) not in references:
+        found = "; ".join(f"{a!r} / {b!r}" for a, b in references) or "none"
+        raise ConfigError(f"view_reference: no dataset of the task {t1!r} / {t2!r} among {sources} (found: {found})")
+    return references[(t1, t2)]
+
+
+def grey(pixels: np.ndarray) -> np.ndarray:
+    """(S, S) float32 grey image, smoothed, of a (3, S, S) uint8 image: what ECC aligns."""
+    import cv2
+
+    image = np.ascontiguousarray(pixels.transpose(1, 2, 0))
+    return cv2.GaussianBlur(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY).astype(np.float32) / 255.0, (5, 5), 0)
+
+
+class ViewCalibration:
+    """The corrections of K trials, found at their first images (``start``) and applied to every image."""
+
+    def __init__(self, reference: ViewReference):
+        self.reference = reference
+        self.warps: list[np.ndarray] = []
+        self.gain = self.offset = None
+
+    def start(self, pixels: torch.Tensor) -> torch.Tensor:
+        """Find each trial's correction from its first (K, 3, S, S) uint8 image; returns them corrected."""
+        import cv2
+
+        criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 200, 1e-6)
+        self.warps = []
+        for image in pixels.numpy():
+            warp = np.eye(2, 3, dtype=np.float32)
+            try:
+                _, warp = cv2.findTransformECC(
+                    self.reference.image, grey(image), warp, cv2.MOTION_EUCLIDEAN, criteria, None, 5
+                )
+            except cv2.error:  # no convergence (e.g. a blank image): leave the view as it is
+                warp = np.eye(2, 3, dtype=np.float32)
+            self.warps.append(warp)
+        aligned = self._align(pixels.numpy(), self.warps).astype(np.float64)
+        mean = aligned.mean(axis=(2, 3))
+        std = np.maximum(aligned.std(axis=(2, 3)), 1.0)
+        self.gain = self.reference.std / std  # (K, 3)
+        self.offset = self.reference.mean - mean * self.gain
+        return self._colour(aligned, self.gain, self.offset)
+
+    def apply(self, pixels: torch.Tensor, rows: np.ndarray | None = None) -> torch.Tensor:
+        """(K', 3, S, S) uint8 images of the trials ``rows`` (all when None), corrected as their first."""
+        index = np.arange(len(self.warps)) if rows is None else np.asarray(rows)
+        if index.dtype == bool:
+            index = np.flatnonzero(index)
+        aligned = self._align(pixels.numpy(), [self.warps[row] for row in index]).astype(np.float64)
+        return self._colour(aligned, self.gain[index], self.offset[index])
+
+    @staticmethod
+    def _align(images: np.ndarray, warps: list[np.ndarray]) -> np.ndarray:
+        import cv2
+
+        side = images.shape[-1]
+        flags = cv2.INTER_LINEAR + cv2.WARP_INVERSE_MAP
+        return np.stack(
+            [
+                cv2.warpAffine(
+                    np.ascontiguousarray(image.transpose(1, 2, 0)),
+                    warp,
+                    (side, side),
+                    flags=flags,
+                    borderMode=cv2.BORDER_REPLICATE,
+                ).transpose(2, 0, 1)
+                for image, warp in zip(images, warps, strict=True)
+            ]
+        )
+
+    @staticmethod
+    def _colour(images: np.ndarray, gain: np.ndarray, offset: np.ndarray) -> torch.Tensor:
+        corrected = images * gain[:, :, None, None] + offset[:, :, None, None]
+        return torch.from_numpy(np.clip(np.rint(corrected), 0, 255).astype(np.uint8))
