@@ -3,13 +3,14 @@
 One place builds what drives a trial from a ``ScorerConfig``: the Goal oracle, no signal, an
 open_clip model (``ClipScorer``) or a PPO policy from ``clipft baseline ppo``, and the controller
 settings of the column (the task's own gains merged in). It sits beside eval and baseline in the
-layering: it imports control and, for ``kind: ppo``, the baseline's policy loader; eval and
-robots import it.
+layering: it imports control, train's dataset reader (a column's ``view_reference``) and, for
+``kind: ppo``, the baseline's policy loader; eval and robots import it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -166,9 +167,33 @@ def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
     from clipft.control.clip_scorer import ClipScorer
 
     (models,) = loaded[config.name]
-    return ClipScorer(
-        config.model, task.t1, task.t2, name=config.name, loaded=models, view_reference=config.view_reference
-    )
+    reference = None
+    if config.view_reference:
+        from clipft.models import image_crop_of
+
+        reference = view_reference(config.view_reference, task.t1, task.t2, models[2], image_crop_of(config.model))
+    return ClipScorer(config.model, task.t1, task.t2, name=config.name, loaded=models, reference=reference)
+
+
+def view_reference(sources: list[str], t1: str, t2: str, image_size: int, crop: list[int] | None):
+    """The training view (``ViewReference``) of the task with texts (t1, t2) among the datasets ``sources``,
+    at a model's input size and crop; computed once per process."""
+    references = _view_references(tuple(sources), image_size, tuple(crop or ()))
+    if (t1, t2) not in references:
+        found = "; ".join(f"{a!r} / {b!r}" for a, b in references) or "none"
+        raise ConfigError(f"view_reference: no dataset of the task {t1!r} / {t2!r} among {sources} (found: {found})")
+    return references[(t1, t2)]
+
+
+@functools.lru_cache(maxsize=16)
+def _view_references(sources: tuple[str, ...], image_size: int, crop: tuple[int, ...]) -> dict:
+    from clipft.control.view_calibration import ViewReference
+    from clipft.train.data import load_task_frames
+
+    return {
+        (frames.t1, frames.t2): ViewReference.of_frames(frames.images)
+        for frames in load_task_frames(list(sources), image_size, crop=list(crop) or None)
+    }
 
 
 def load_column_policy(config: ScorerConfig):

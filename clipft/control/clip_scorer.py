@@ -31,11 +31,11 @@ class ClipScorer:
         name: str | None = None,
         device: str = "cpu",
         loaded=None,
-        view_reference: list[str] | None = None,
+        reference=None,
     ):
         """``loaded``: the result of ``load_model(model_config)``, to score several tasks with one model.
-        ``view_reference``: the task's training datasets; each trial's view is then calibrated to theirs
-        (``clipft.control.view_calibration``)."""
+        ``reference``: the training view at this model's input (``ViewReference``); each trial's view is
+        then calibrated to it (``clipft.control.view_calibration``)."""
         self.model, _config, self.image_size, tokenizer = loaded if loaded is not None else load_model(model_config)
         self.model.eval().to(device)
         self.device = device
@@ -45,11 +45,7 @@ class ClipScorer:
         with torch.no_grad():
             self.text_features = self.model.encode_text(tokenizer([t1, t2]).to(device)).float().cpu()
         self._before: torch.Tensor | None = None
-        self.reference = None
-        if view_reference:
-            from clipft.control.view_calibration import view_reference as find_reference
-
-            self.reference = find_reference(view_reference, t1, t2, self.image_size, self.crop)
+        self.reference = reference
         self._calibration = None
 
     def model_inputs(self, images: np.ndarray) -> torch.Tensor:

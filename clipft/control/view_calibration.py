@@ -7,18 +7,15 @@ images) and the per-channel gain and offset that give it the training frames' me
 later image of the trial gets the same correction, so the change between two frames is still the
 motion. It acts on the model's input (after its crop and resize), so whole images and rendered views
 are treated alike. The reference is the median of the training frames (their still background) and
-their statistics, from the training datasets themselves.
+their statistics (``ViewReference.of_frames``; ``clipft.scorers`` reads the frames from the datasets).
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
 import torch
-
-from clipft.errors import ConfigError
 
 REFERENCE_FRAMES = 512
 """At most this many training frames (evenly spread) make the median image and the statistics."""
@@ -43,25 +40,6 @@ class ViewReference:
         median = np.median(frames, axis=0).astype(np.uint8)  # (3, S, S)
         values = frames.transpose(1, 0, 2, 3).reshape(3, -1).astype(np.float64)
         return ViewReference(grey(median), values.mean(axis=1), values.std(axis=1))
-
-
-@functools.lru_cache(maxsize=16)
-def _references(sources: tuple[str, ...], image_size: int, crop: tuple[int, ...]) -> dict:
-    from clipft.train.data import load_task_frames
-
-    return {
-        (frames.t1, frames.t2): ViewReference.of_frames(frames.images)
-        for frames in load_task_frames(list(sources), image_size, crop=list(crop) or None)
-    }
-
-
-def view_reference(sources: list[str], t1: str, t2: str, image_size: int, crop: list[int] | None) -> ViewReference:
-    """The reference of the task with texts (t1, t2) among ``sources`` (datasets), at a model's input."""
-    references = _references(tuple(sources), image_size, tuple(crop or ()))
-    if (t1, t2) not in references:
-        found = "; ".join(f"{a!r} / {b!r}" for a, b in references) or "none"
-        raise ConfigError(f"view_reference: no dataset of the task {t1!r} / {t2!r} among {sources} (found: {found})")
-    return references[(t1, t2)]
 
 
 def grey(pixels: np.ndarray) -> np.ndarray:
