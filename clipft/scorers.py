@@ -167,12 +167,10 @@ def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
     from clipft.control.clip_scorer import ClipScorer
 
     (models,) = loaded[config.name]
-    reference = None
-    if config.view_reference:
-        from clipft.models import image_crop_of
-
-        reference = view_reference(config.view_reference, task.t1, task.t2, models[2], image_crop_of(config.model))
-    return ClipScorer(config.model, task.t1, task.t2, name=config.name, loaded=models, reference=reference)
+    scorer = ClipScorer(config.model, task.t1, task.t2, name=config.name, loaded=models)
+    if config.view_reference:  # at the model's input: its size and crop
+        scorer.reference = view_reference(config.view_reference, task.t1, task.t2, scorer.image_size, scorer.crop)
+    return scorer
 
 
 def view_reference(sources: list[str], t1: str, t2: str, image_size: int, crop: list[int] | None):

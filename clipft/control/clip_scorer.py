@@ -31,11 +31,8 @@ class ClipScorer:
         name: str | None = None,
         device: str = "cpu",
         loaded=None,
-        reference=None,
     ):
-        """``loaded``: the result of ``load_model(model_config)``, to score several tasks with one model.
-        ``reference``: the training view at this model's input (``ViewReference``); each trial's view is
-        then calibrated to it (``clipft.control.view_calibration``)."""
+        """``loaded``: the result of ``load_model(model_config)``, to score several tasks with one model."""
         self.model, _config, self.image_size, tokenizer = loaded if loaded is not None else load_model(model_config)
         self.model.eval().to(device)
         self.device = device
@@ -45,7 +42,9 @@ class ClipScorer:
         with torch.no_grad():
             self.text_features = self.model.encode_text(tokenizer([t1, t2]).to(device)).float().cpu()
         self._before: torch.Tensor | None = None
-        self.reference = reference
+        self.reference = None
+        """The training view at this model's input (``ViewReference``, set by ``clipft.scorers`` from a column's
+        view_reference); with it each trial's view is calibrated (``clipft.control.view_calibration``)."""
         self._calibration = None
 
     def model_inputs(self, images: np.ndarray) -> torch.Tensor:
@@ -91,14 +90,14 @@ class ClipScorer:
         return self.encode_pixels(pixels)
 
     def reset(self, observation) -> None:
+        pixels = self.observation_pixels(observation)
         self._calibration = None
         if self.reference is not None:
             from clipft.control.view_calibration import ViewCalibration
 
             self._calibration = ViewCalibration(self.reference)
-            self._before = self.encode_pixels(self._calibration.start(self.observation_pixels(observation)))
-            return
-        self._before = self.encode_observation(observation)
+            pixels = self._calibration.start(pixels)
+        self._before = self.encode_pixels(pixels)
 
     def signal(self, observation) -> np.ndarray:
         """R1 - R2 per trial, (K,): the same numerator on every axis; 0 for retired trials
