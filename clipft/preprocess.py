@@ -63,6 +63,22 @@ def preprocess_pixels(pixels: torch.Tensor, size: int, crop: list[int] | None = 
     return pixels
 
 
+def smooth_pixels(pixels: torch.Tensor, sigma: float) -> torch.Tensor:
+    """(K, 3, S, S) uint8 model inputs blurred by a Gaussian of ``sigma`` pixels (unchanged when 0): a
+    scorer's ``smooth`` option."""
+    if not sigma:
+        return pixels
+    import cv2
+    import numpy as np
+    import torch
+
+    blurred = [
+        cv2.GaussianBlur(image, (0, 0), sigmaX=sigma, borderType=cv2.BORDER_REFLECT)
+        for image in np.ascontiguousarray(pixels.numpy().transpose(0, 2, 3, 1))
+    ]
+    return torch.from_numpy(np.ascontiguousarray(np.stack(blurred).transpose(0, 3, 1, 2)))
+
+
 def normalise_images(images: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
     """uint8 (B, 3, S, S) -> the model's normalised float input (open_clip's ToTensor + Normalize),
     computed in place on one new float tensor (never on the caller's)."""

@@ -79,6 +79,9 @@ class ScorerConfig:
     """For kind clip: the datasets the model was trained on (one or more per task; empty: off). Each trial's
     first image is then aligned (rotation and translation) to their median image and its colours matched to
     theirs, and every image of the trial gets the same correction: for a bumped camera or another light."""
+    smooth: float = 0.0
+    """For kind clip: the standard deviation, in pixels of the model's input, of a Gaussian blur of every image
+    before the model (0: off), so that pixel flicker and sensor noise weigh less against the motion."""
 
     def task_names(self) -> list[str]:
         """The task names of ``tasks`` (empty: every task of the suite)."""
@@ -117,6 +120,10 @@ class ScorerConfig:
             self.perturbation.validate(f"scorer {self.name!r}: perturbation")
         if self.view_reference:
             self._check_view_reference()
+        if self.smooth and self.kind != "clip":
+            raise ConfigError(f"scorer {self.name!r}: smooth is for kind clip columns, not kind {self.kind}")
+        if not 0 <= self.smooth <= 8:
+            raise ConfigError(f"scorer {self.name!r}: smooth is a blur in pixels from 0 (off) to 8, got {self.smooth}")
         for model in self.models():
             model.validate()
 
@@ -168,15 +175,19 @@ def build_scorer(config: ScorerConfig, task: TaskSpec, loaded: dict):
 
     (models,) = loaded[config.name]
     scorer = ClipScorer(config.model, task.t1, task.t2, name=config.name, loaded=models)
+    scorer.smooth = config.smooth
     if config.view_reference:  # at the model's input: its size and crop
-        scorer.reference = view_reference(config.view_reference, task.t1, task.t2, scorer.image_size, scorer.crop)
+        scorer.reference = view_reference(
+            config.view_reference, task.t1, task.t2, scorer.image_size, scorer.crop, config.smooth
+        )
     return scorer
 
 
-def view_reference(sources: list[str], t1: str, t2: str, image_size: int, crop: list[int] | None):
+def view_reference(sources: list[str], t1: str, t2: str, image_size: int, crop: list[int] | None, smooth: float = 0.0):
     """The training view (``ViewReference``) of the task with texts (t1, t2) among the datasets ``sources``,
-    at a model's input size and crop; computed once per process."""
-    references = _view_references(tuple(sources), image_size, tuple(crop or ()))
+    at a model's input size and crop, its frames smoothed as the column's images are; computed once per
+    process."""
+    references = _view_references(tuple(sources), image_size, tuple(crop or ()), smooth)
     if (t1, t2) not in references:
         found = "; ".join(f"{a!r} / {b!r}" for a, b in references) or "none"
         raise ConfigError(f"view_reference: no dataset of the task {t1!r} / {t2!r} among {sources} (found: {found})")
@@ -184,12 +195,16 @@ def view_reference(sources: list[str], t1: str, t2: str, image_size: int, crop: 
 
 
 @functools.lru_cache(maxsize=16)
-def _view_references(sources: tuple[str, ...], image_size: int, crop: tuple[int, ...]) -> dict:
-    from clipft.control.view_calibration import ViewReference
+def _view_references(sources: tuple[str, ...], image_size: int, crop: tuple[int, ...], smooth: float) -> dict:
+    from clipft.control.view_calibration import REFERENCE_FRAMES, ViewReference
+    from clipft.preprocess import smooth_pixels
     from clipft.train.data import load_task_frames
 
+    def reference(pixels):  # the frames of_frames keeps, smoothed
+        return ViewReference.of_frames(smooth_pixels(pixels[:: max(1, len(pixels) // REFERENCE_FRAMES)], smooth))
+
     return {
-        (frames.t1, frames.t2): ViewReference.of_frames(frames.images)
+        (frames.t1, frames.t2): reference(frames.images)
         for frames in load_task_frames(list(sources), image_size, crop=list(crop) or None)
     }
 

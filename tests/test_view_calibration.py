@@ -79,9 +79,12 @@ def test_a_bumped_relit_trial_is_brought_back_with_one_correction_for_all_its_im
     corrected_later = calibration.apply(batch(bumped(later, **look)))
     assert error(corrected_later[0], later) < error(bumped(later, **look), later) / 4
     # the change between two frames is the motion's: the square, not the light or the camera
-    motion = np.abs(later.astype(float) - first.astype(float)).sum(axis=0) > 60
-    seen = np.abs(corrected_later[0].numpy().astype(float) - corrected[0].numpy().astype(float)).sum(axis=0) > 60
-    assert (motion & seen).sum() / motion.sum() > 0.8 and (seen & ~motion).sum() < 0.25 * motion.sum()
+    # one field for the trial: the still background stays still between its frames
+    moved = cv2.dilate(
+        (np.abs(later.astype(float) - first.astype(float)).sum(axis=0) > 0).astype(np.uint8), None, iterations=3
+    )
+    change = np.abs(corrected_later[0].numpy().astype(float) - corrected[0].numpy().astype(float)).sum(axis=0)
+    assert change[moved == 0].max() == 0
 
 
 def test_a_view_as_trained_is_left_almost_as_it_is(reference):
@@ -109,6 +112,21 @@ def test_view_reference_is_for_clip_columns_of_datasets(tmp_path):
         ScorerConfig(name="Goal", kind="goal", view_reference=[str(tmp_path)]).validate()
     with pytest.raises(ConfigError, match=r"view_reference .* is not a clipft dataset \(meta/clipft.json is missing\)"):
         ScorerConfig(name="tiny", kind="clip", view_reference=[str(tmp_path)]).validate()
+
+
+def test_smooth_is_a_blur_of_clip_columns_in_model_input_pixels():
+    from clipft.preprocess import smooth_pixels
+
+    with pytest.raises(ConfigError, match=r"^scorer 'Goal': smooth is for kind clip columns, not kind goal$"):
+        ScorerConfig(name="Goal", kind="goal", smooth=1.0).validate()
+    with pytest.raises(ConfigError, match=r"^scorer 'tiny': smooth is a blur in pixels from 0 \(off\) to 8, got -1.0$"):
+        ScorerConfig(name="tiny", kind="clip", smooth=-1.0).validate()
+    noisy = np.clip(np.random.default_rng(0).normal(128, 10, (2, 3, SIDE, SIDE)), 0, 255).astype(np.uint8)
+    pixels = torch.from_numpy(noisy)
+    assert smooth_pixels(pixels, 0.0) is pixels
+    smoothed = smooth_pixels(pixels, 1.5).numpy().astype(float)
+    assert smoothed.shape == noisy.shape and smoothed.std() < noisy.std() / 3
+    assert abs(smoothed.mean() - noisy.mean()) < 0.5
 
 
 @pytest.mark.metaworld
@@ -147,7 +165,36 @@ def test_a_clip_column_calibrates_each_trial_to_its_tasks_training_view(tmp_path
     plain = build_scorer(dataclasses.replace(column, view_reference=[]), PAPER_TASKS["drawer-open"], loaded)
     plain.reset(Seen(first))
     assert calibrated.shape == (2,) and not np.allclose(plain.signal(Seen(second)), calibrated)
+    smoothed = build_scorer(dataclasses.replace(column, smooth=1.0), PAPER_TASKS["drawer-open"], loaded)
+    assert smoothed.smooth == 1.0 and smoothed.reference.std.max() < scorer.reference.std.max()  # smoothed frames
+    smoothed.reset(Seen(first))
+    assert not np.allclose(smoothed.signal(Seen(second)), calibrated)
     with pytest.raises(
         ConfigError, match=r"view_reference: no dataset of the task 'open a door.*found: 'open a drawer"
     ):
         build_scorer(column, PAPER_TASKS["door-open"], loaded)
+
+
+def shaded(image: np.ndarray, left: float, right: float) -> np.ndarray:
+    """The image under a light from one side: brightness falling from ``left`` to ``right`` across the view."""
+    ramp = np.linspace(left, right, SIDE)[None, None, :]
+    return np.clip(image.astype(np.float64) * ramp, 0, 255).astype(np.uint8)
+
+
+def test_a_light_from_one_side_is_evened_out_by_the_gain_field(reference, monkeypatch):
+    import clipft.control.view_calibration as view_calibration
+
+    first, later = scene((20, 10)), scene((24, 30))
+    calibration = ViewCalibration(reference)
+    corrected = calibration.start(batch(shaded(first, 1.4, 0.7)))
+    corrected_later = calibration.apply(batch(shaded(later, 1.4, 0.7)))
+    monkeypatch.setattr(view_calibration, "FIELD_RANGE", (1.0, 1.0))  # gain and offset alone
+    global_only = ViewCalibration(reference).start(batch(shaded(first, 1.4, 0.7)))
+    assert error(corrected[0], first) < error(global_only[0], first) / 2
+    assert error(corrected_later[0], later) < error(shaded(later, 1.4, 0.7), later) / 2.5
+    # one field for the trial: the still background stays still between its frames
+    moved = cv2.dilate(
+        (np.abs(later.astype(float) - first.astype(float)).sum(axis=0) > 0).astype(np.uint8), None, iterations=3
+    )
+    change = np.abs(corrected_later[0].numpy().astype(float) - corrected[0].numpy().astype(float)).sum(axis=0)
+    assert change[moved == 0].max() == 0

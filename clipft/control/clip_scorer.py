@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from clipft.models import ModelConfig, image_crop_of, load_model
-from clipft.preprocess import image_statistics, normalise_images, preprocess_images
+from clipft.preprocess import image_statistics, normalise_images, preprocess_images, smooth_pixels
 from clipft.scoring import similarity_difference
 
 
@@ -46,6 +46,8 @@ class ClipScorer:
         """The training view at this model's input (``ViewReference``, set by ``clipft.scorers`` from a column's
         view_reference); with it each trial's view is calibrated (``clipft.control.view_calibration``)."""
         self._calibration = None
+        self.smooth = 0.0
+        """The Gaussian blur (pixels of the model's input) of every image before the model (0: off)."""
 
     def model_inputs(self, images: np.ndarray) -> torch.Tensor:
         """(K, 3, S, S) normalised float inputs of (K, H, W, 3) uint8 camera images: cropped,
@@ -82,15 +84,15 @@ class ClipScorer:
         return torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2)))
 
     def encode_observation(self, observation, rows: np.ndarray | None = None) -> torch.Tensor:
-        """Image features of an observation's images (of ``rows`` only, if given), each calibrated as
-        its trial's first image was (with a view reference)."""
-        pixels = self.observation_pixels(observation, rows)
+        """Image features of an observation's images (of ``rows`` only, if given), smoothed (``smooth``) and
+        each calibrated as its trial's first image was (with a view reference)."""
+        pixels = smooth_pixels(self.observation_pixels(observation, rows), self.smooth)
         if self._calibration is not None:
             pixels = self._calibration.apply(pixels, rows)
         return self.encode_pixels(pixels)
 
     def reset(self, observation) -> None:
-        pixels = self.observation_pixels(observation)
+        pixels = smooth_pixels(self.observation_pixels(observation), self.smooth)
         self._calibration = None
         if self.reference is not None:
             from clipft.control.view_calibration import ViewCalibration

@@ -3,9 +3,10 @@
 A camera bumped by a centimetre, or a scene under another light, shows the same motion shifted, turned,
 brighter or tinted, and a small model reads the signal wrong. At a trial's first image the calibration
 finds the rotation and translation that align it to the reference (OpenCV's ECC, Euclidean, on grey
-images) and the per-channel gain and offset that give it the training frames' mean and spread; every
-later image of the trial gets the same correction, so the change between two frames is still the
-motion. It acts on the model's input (after its crop and resize), so whole images and rendered views
+images), the per-channel gain and offset that give it the training frames' mean and spread, and a
+smooth gain field that evens out what a light from another side brightens or darkens (the ratio of the
+reference's and the image's low-passed background, where the image shows the background); every later
+image of the trial gets the same correction, so the change between two frames is still the motion. It acts on the model's input (after its crop and resize), so whole images and rendered views
 are treated alike. The reference is the median of the training frames (their still background) and
 their statistics (``ViewReference.of_frames``; ``clipft.scorers`` reads the frames from the datasets).
 """
@@ -19,6 +20,12 @@ import torch
 
 REFERENCE_FRAMES = 512
 """At most this many training frames (evenly spread) make the median image and the statistics."""
+FIELD_SIGMA = 1 / 8
+"""The gain field's Gaussian low-pass, as a fraction of the image side: the scale of a light's shading."""
+FIELD_BACKGROUND = 40.0
+"""Pixels within this mean absolute difference (grey levels) of the reference count as its background."""
+FIELD_RANGE = (0.5, 2.0)
+"""The gain field's bounds."""
 
 
 @dataclass(frozen=True)
@@ -27,6 +34,8 @@ class ViewReference:
 
     image: np.ndarray
     """(S, S) float32 grey median of the training frames, smoothed as ``grey`` smooths."""
+    colour: np.ndarray
+    """(3, S, S) float64 median of the training frames (their still background)."""
     mean: np.ndarray
     """(3,) per-channel mean of the training frames' pixels (0-255)."""
     std: np.ndarray
@@ -39,7 +48,7 @@ class ViewReference:
         frames = pixels[::step].numpy()
         median = np.median(frames, axis=0).astype(np.uint8)  # (3, S, S)
         values = frames.transpose(1, 0, 2, 3).reshape(3, -1).astype(np.float64)
-        return ViewReference(grey(median), values.mean(axis=1), values.std(axis=1))
+        return ViewReference(grey(median), median.astype(np.float64), values.mean(axis=1), values.std(axis=1))
 
 
 def grey(pixels: np.ndarray) -> np.ndarray:
@@ -56,7 +65,7 @@ class ViewCalibration:
     def __init__(self, reference: ViewReference):
         self.reference = reference
         self.warps: list[np.ndarray] = []
-        self.gain = self.offset = None
+        self.gain = self.offset = self.field = None
 
     def start(self, pixels: torch.Tensor) -> torch.Tensor:
         """Find each trial's correction from its first (K, 3, S, S) uint8 image; returns them corrected."""
@@ -78,7 +87,9 @@ class ViewCalibration:
         std = np.maximum(aligned.std(axis=(2, 3)), 1.0)
         self.gain = self.reference.std / std  # (K, 3)
         self.offset = self.reference.mean - mean * self.gain
-        return self._colour(aligned, self.gain, self.offset)
+        matched = aligned * self.gain[:, :, None, None] + self.offset[:, :, None, None]
+        self.field = self._field(matched)
+        return self._colour(aligned, index=None)
 
     def apply(self, pixels: torch.Tensor, rows: np.ndarray | None = None) -> torch.Tensor:
         """(K', 3, S, S) uint8 images of the trials ``rows`` (all when None), corrected as their first."""
@@ -86,7 +97,17 @@ class ViewCalibration:
         if index.dtype == bool:
             index = np.flatnonzero(index)
         aligned = self._align(pixels.numpy(), [self.warps[row] for row in index]).astype(np.float64)
-        return self._colour(aligned, self.gain[index], self.offset[index])
+        return self._colour(aligned, index)
+
+    def _field(self, matched: np.ndarray) -> np.ndarray:
+        """(K, 3, S, S) gain fields of K colour-matched first images: the reference's low-passed background
+        over theirs, counting only the pixels that show the background (normalised convolution)."""
+        reference = self.reference.colour[None]
+        background = np.abs(matched - reference).mean(axis=1, keepdims=True) < FIELD_BACKGROUND
+        weight = np.broadcast_to(background + 1e-3, matched.shape)
+        sigma = FIELD_SIGMA * matched.shape[-1]
+        field = (_low_pass(weight * reference, sigma) + 1.0) / (_low_pass(weight * matched, sigma) + 1.0)
+        return np.clip(field, *FIELD_RANGE)
 
     @staticmethod
     def _align(images: np.ndarray, warps: list[np.ndarray]) -> np.ndarray:
@@ -107,7 +128,21 @@ class ViewCalibration:
             ]
         )
 
-    @staticmethod
-    def _colour(images: np.ndarray, gain: np.ndarray, offset: np.ndarray) -> torch.Tensor:
-        corrected = images * gain[:, :, None, None] + offset[:, :, None, None]
+    def _colour(self, images: np.ndarray, index: np.ndarray | None) -> torch.Tensor:
+        """The aligned images of the trials ``index`` (all: None) with their gain, offset and field."""
+        rows = slice(None) if index is None else index
+        gain, offset = self.gain[rows][:, :, None, None], self.offset[rows][:, :, None, None]
+        corrected = (images * gain + offset) * self.field[rows]
         return torch.from_numpy(np.clip(np.rint(corrected), 0, 255).astype(np.uint8))
+
+
+def _low_pass(images: np.ndarray, sigma: float) -> np.ndarray:
+    """Each channel of (K, 3, S, S) float images blurred by a Gaussian of ``sigma`` pixels."""
+    import cv2
+
+    return np.stack(
+        [
+            [cv2.GaussianBlur(plane, (0, 0), sigmaX=sigma, borderType=cv2.BORDER_REFLECT) for plane in image]
+            for image in np.ascontiguousarray(images, dtype=np.float64)
+        ]
+    )
