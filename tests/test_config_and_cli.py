@@ -223,6 +223,7 @@ def test_every_eval_suite_parses_and_validates(tmp_path, monkeypatch):
         "ppo-rewards-plate-slide-side.yaml",
         "ppo-rewards-window-open.yaml",
         "rearrange-sim.yaml",
+        "robustness-twins-moves.yaml",
         "robustness-twins.yaml",
         "robustness.yaml",
         "survey-one-axis.yaml",
