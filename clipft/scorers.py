@@ -81,7 +81,8 @@ class ScorerConfig:
     theirs, and every image of the trial gets the same correction: for a bumped camera or another light."""
     smooth: float = 0.0
     """For kind clip: the standard deviation, in pixels of the model's input, of a Gaussian blur of every image
-    before the model (0: off), so that pixel flicker and sensor noise weigh less against the motion."""
+    before the model (0: off), so that fine detail (a render's jagged edges, sensor noise) weighs less against
+    the motion."""
 
     def task_names(self) -> list[str]:
         """The task names of ``tasks`` (empty: every task of the suite)."""
@@ -196,15 +197,11 @@ def view_reference(sources: list[str], t1: str, t2: str, image_size: int, crop: 
 
 @functools.lru_cache(maxsize=16)
 def _view_references(sources: tuple[str, ...], image_size: int, crop: tuple[int, ...], smooth: float) -> dict:
-    from clipft.control.view_calibration import REFERENCE_FRAMES, ViewReference
-    from clipft.preprocess import smooth_pixels
+    from clipft.control.view_calibration import ViewReference
     from clipft.train.data import load_task_frames
 
-    def reference(pixels):  # the frames of_frames keeps, smoothed
-        return ViewReference.of_frames(smooth_pixels(pixels[:: max(1, len(pixels) // REFERENCE_FRAMES)], smooth))
-
     return {
-        (frames.t1, frames.t2): reference(frames.images)
+        (frames.t1, frames.t2): ViewReference.of_frames(frames.images, smooth)
         for frames in load_task_frames(list(sources), image_size, crop=list(crop) or None)
     }
 

@@ -6,10 +6,10 @@ finds the rotation and translation that align it to the reference (OpenCV's ECC,
 images), the per-channel gain and offset that give it the training frames' mean and spread, and a
 smooth gain field that evens out what a light from another side brightens or darkens (the ratio of the
 reference's and the image's low-passed background, where the image shows the background); every later
-image of the trial gets the same correction, so the change between two frames is still the motion. It acts on the model's input (after its crop and resize), so whole images and rendered views
-are treated alike. The reference is the median of the training frames (their still background) and
-their statistics (``ViewReference.of_frames``; ``clipft.scorers`` reads the frames from the datasets).
-"""
+image of the trial gets the same correction, so the change between two frames is still the motion. It
+acts on the model's input (after its crop and resize), so whole images and rendered views are treated
+alike. The reference is the median of the training frames (their still background) and their
+statistics (``ViewReference.of_frames``; ``clipft.scorers`` reads the frames from the datasets)."""
 
 from __future__ import annotations
 
@@ -42,10 +42,13 @@ class ViewReference:
     """(3,) per-channel standard deviation of those pixels."""
 
     @staticmethod
-    def of_frames(pixels: torch.Tensor) -> ViewReference:
-        """The reference of (N, 3, S, S) uint8 training frames."""
+    def of_frames(pixels: torch.Tensor, smooth: float = 0.0) -> ViewReference:
+        """The reference of (N, 3, S, S) uint8 training frames, those it keeps smoothed as a column's images
+        are (``smooth_pixels``)."""
+        from clipft.preprocess import smooth_pixels
+
         step = max(1, len(pixels) // REFERENCE_FRAMES)
-        frames = pixels[::step].numpy()
+        frames = smooth_pixels(pixels[::step], smooth).numpy()
         median = np.median(frames, axis=0).astype(np.uint8)  # (3, S, S)
         values = frames.transpose(1, 0, 2, 3).reshape(3, -1).astype(np.float64)
         return ViewReference(grey(median), median.astype(np.float64), values.mean(axis=1), values.std(axis=1))
@@ -89,7 +92,7 @@ class ViewCalibration:
         self.offset = self.reference.mean - mean * self.gain
         matched = aligned * self.gain[:, :, None, None] + self.offset[:, :, None, None]
         self.field = self._field(matched)
-        return self._colour(aligned, index=None)
+        return _pixels(matched * self.field)
 
     def apply(self, pixels: torch.Tensor, rows: np.ndarray | None = None) -> torch.Tensor:
         """(K', 3, S, S) uint8 images of the trials ``rows`` (all when None), corrected as their first."""
@@ -128,12 +131,15 @@ class ViewCalibration:
             ]
         )
 
-    def _colour(self, images: np.ndarray, index: np.ndarray | None) -> torch.Tensor:
-        """The aligned images of the trials ``index`` (all: None) with their gain, offset and field."""
-        rows = slice(None) if index is None else index
-        gain, offset = self.gain[rows][:, :, None, None], self.offset[rows][:, :, None, None]
-        corrected = (images * gain + offset) * self.field[rows]
-        return torch.from_numpy(np.clip(np.rint(corrected), 0, 255).astype(np.uint8))
+    def _colour(self, images: np.ndarray, index: np.ndarray) -> torch.Tensor:
+        """The aligned images of the trials ``index`` with their gain, offset and field."""
+        gain, offset = self.gain[index][:, :, None, None], self.offset[index][:, :, None, None]
+        return _pixels((images * gain + offset) * self.field[index])
+
+
+def _pixels(images: np.ndarray) -> torch.Tensor:
+    """(K, 3, S, S) uint8 of float images: rounded and clipped to 0-255."""
+    return torch.from_numpy(np.clip(np.rint(images), 0, 255).astype(np.uint8))
 
 
 def _low_pass(images: np.ndarray, sigma: float) -> np.ndarray:
